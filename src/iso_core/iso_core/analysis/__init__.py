@@ -1,0 +1,1 @@
+"""analysis (see ARCHITECTURE.md section 1)."""

@@ -1,0 +1,1 @@
+"""control (see ARCHITECTURE.md section 1)."""

@@ -1,0 +1,1 @@
+"""excitation (see ARCHITECTURE.md section 1)."""

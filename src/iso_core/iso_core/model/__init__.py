@@ -1,0 +1,1 @@
+"""model (see ARCHITECTURE.md section 1)."""

@@ -1,0 +1,5 @@
+"""rclpy node: shake table (drive playback, table dynamics)."""
+
+from __future__ import annotations
+
+__all__: list[str] = []

@@ -41,9 +41,9 @@ class BearingParams:
     cone_slope
         1:10 cone, theta_c = atan(slope).
     friction
-        Rolling friction coefficient mu (SPEC: 0.001-0.01; assumption 0.003).
+        Rolling friction coefficient mu (SPEC: 0.001-0.01; assumption 0.002).
     friction_velocity
-        v0 of the smooth sign tanh(v / v0) (assumption, 1 mm/s).
+        v0 of the smooth sign tanh(v / v0) (assumption, 0.2 mm/s).
     travel
         Horizontal travel limit (+-7 in).
     stop_stiffness
@@ -52,8 +52,8 @@ class BearingParams:
 
     dish_radius: float = 0.7 * units.IN
     cone_slope: float = 0.1
-    friction: float = 0.003
-    friction_velocity: float = 1e-3
+    friction: float = 0.002
+    friction_velocity: float = 2e-4
     travel: float = 7.0 * units.IN
     stop_stiffness: float = 2.0e6
 

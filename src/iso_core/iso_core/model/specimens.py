@@ -29,10 +29,10 @@ _STORIES = (
 )
 
 CALIBRATED: dict[str, float] = {
-    "dish_radius_in": 0.665,
-    "stiffness_factor": 0.716,
-    "base_mass_lb": 380.0,
-    "K_P_mA_per_in": 2.09,
+    "dish_radius_in": 0.669,
+    "stiffness_factor": 0.818,
+    "base_mass_lb": 484.0,
+    "K_P_mA_per_in": 0.77,
 }
 """The calibrated values (study units), written by ``isolab calibrate --fit``."""
 
@@ -49,6 +49,8 @@ def _building(name: str, n: int, **changes: object) -> BuildingParams:
 
 
 def _actuators(order: int, x_tau_v_delta: float) -> tuple[ActuatorParams, ActuatorParams, ActuatorParams]:
+    # servo gain K_P calibrated on the zeroed y modes (Table 7.2) under the constraint that every
+    # zeroed configuration stays stable with margin (too large a K_P destabilises, SPEC 3.3)
     base = ActuatorParams.table_4_1(order, K_P=CALIBRATED["K_P_mA_per_in"] * units.MA / units.IN)
     x = replace(base, tau_v=base.tau_v - x_tau_v_delta) if order >= 2 else base
     return (x.scaled(_SPREAD["x1"]), x.scaled(_SPREAD["x2"]), base.scaled(_SPREAD["y"]))

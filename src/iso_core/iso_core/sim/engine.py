@@ -1,0 +1,329 @@
+"""In-process reference engine: the lock-step loop of ARCHITECTURE.md section 3 in one process.
+
+It chains the same step functions the ROS nodes call (table, plant; estimator and commander where a
+controller is used), records every loop topic with one message per step to a rosbag2 bag, and
+writes ``run.json``. Everything is validated before the run directory is created.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+import iso_core
+from iso_core.excitation.blwn import blwn, modified_blwn
+from iso_core.excitation.drive import drive_acceleration, naive_drive
+from iso_core.model.plant import ACTUATORS, CONFIGS
+from iso_core.model.specimens import SPECIMENS, specimen
+from iso_core.sim.bag_writer import BagWriter
+from iso_core.sim.plant_step import PlantStepper
+from iso_core.sim.rundir import prepare_run_dir, write_run_json
+from iso_core.sim.table_step import TABLE_SENSOR_CHANNELS, TableStep
+from iso_core.units import G, IN
+
+__all__ = ["ArraySink", "ExperimentSpec", "PreparedExperiment", "RunResult", "prepare", "run_experiment", "simulate"]
+
+Array = NDArray[np.float64]
+ProgressFn = Callable[[int, int], None]
+DIAGNOSTICS_PERIOD_S = 1.0
+DIVERGENCE_DISP = 10.0 * IN
+"""Base displacement beyond which a run is aborted as diverged (bearing travel is 7 in)."""
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """What to run. Validated by :func:`prepare` (one clear error per bad field).
+
+    excitation
+        'blwn' (modified BLWN table drive, SPEC 4), 'none' (table at rest), a record key of
+        :mod:`iso_core.excitation.records` ('elcentro', 'kobe', 'synthetic', ...) or an AT2 path.
+    pga_g
+        Target peak ground acceleration [g] (records and BLWN; default 0.1 g for records, 0.05 g BLWN).
+    direction
+        'y' (unidirectional along y, the two-story programme) or 'xy' (bi-directional).
+    table_mode
+        'drive' (record double-integrated into an uncompensated drive, played by the table model)
+        or 'bypass' (achieved = target acceleration, idealised).
+    command
+        'zero' or 'blwn' (prescribed open-loop actuator BLWN on ``command_actuators``, SPEC 6.1).
+    """
+
+    building: str = "two_story"
+    config: str = "passive"
+    excitation: str = "elcentro"
+    pga_g: float | None = None
+    duration_s: float | None = None
+    seed: int = 0
+    dt: float = 0.0005
+    direction: str = "y"
+    table_mode: str = "drive"
+    bearing: str = "nonlinear"
+    command: str = "zero"
+    command_rms_m: float = 0.5e-3
+    command_actuators: tuple[str, ...] = ("y",)
+
+
+@dataclass
+class PreparedExperiment:
+    """A validated experiment: step functions built and signals generated, nothing written yet."""
+
+    spec: ExperimentSpec
+    n_steps: int
+    table: TableStep
+    plant: PlantStepper
+    commands: Array
+    excitation_info: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Where a run went and how it ended."""
+
+    run_dir: Path
+    outcome: str
+    reason: str
+    steps: int
+    wall_s: float
+
+
+def _check(cond: bool, message: str) -> None:
+    if not cond:
+        raise ValueError(message)
+
+
+def prepare(spec: ExperimentSpec) -> PreparedExperiment:
+    """Validate ``spec`` and build the step functions and signals (raises ``ValueError``)."""
+    _check(spec.building in SPECIMENS, f"unknown building {spec.building!r}; choose one of {', '.join(SPECIMENS)}")
+    _check(spec.config in CONFIGS, f"unknown configuration {spec.config!r}; choose one of {', '.join(CONFIGS)}")
+    _check(isinstance(spec.dt, float | int) and np.isfinite(spec.dt) and spec.dt > 0,
+           f"dt must be positive, got {spec.dt!r}")
+    _check(spec.duration_s is None or (np.isfinite(spec.duration_s) and spec.duration_s > 0),
+           f"duration must be positive, got {spec.duration_s!r}")
+    _check(spec.pga_g is None or (np.isfinite(spec.pga_g) and spec.pga_g > 0),
+           f"PGA must be positive, got {spec.pga_g!r}")
+    _check(spec.direction in ("y", "xy"), f"direction must be 'y' or 'xy', got {spec.direction!r}")
+    _check(spec.command in ("zero", "blwn"), f"command must be 'zero' or 'blwn', got {spec.command!r}")
+    _check(spec.config != "passive" or spec.command == "zero", "passive isolation has no actuators to command")
+    bad = [a for a in spec.command_actuators if a not in ACTUATORS]
+    _check(not bad, f"unknown actuator(s) {bad}; choose from {', '.join(ACTUATORS)}")
+    _check(np.isfinite(spec.command_rms_m) and spec.command_rms_m > 0, "command RMS must be positive")
+    dt = float(spec.dt)
+    sp = specimen(spec.building)
+
+    info: dict[str, Any] = {"excitation": spec.excitation, "direction": spec.direction}
+    if spec.excitation in ("blwn", "none"):
+        duration = spec.duration_s or 180.0
+        n = int(round(duration / dt))
+        signal = np.zeros((n, 2))
+        mode = "drive"
+        if spec.excitation == "blwn":
+            pga = spec.pga_g or 0.05
+            axes = [1] if spec.direction == "y" else [0, 1]
+            for j, ax in enumerate(axes):
+                d = modified_blwn(duration, dt, cutoff_hz=5.0, rms=1.0, seed=spec.seed + 101 * (j + 1))[:n]
+                peak = float(np.max(np.abs(drive_acceleration(d, dt))))
+                signal[:, ax] = d * (pga * G / peak)
+            info.update(kind="modified_blwn", cutoff_hz=5.0, drive_peak_acc_g=pga, substitute=None)
+        else:
+            info.update(kind="none")
+    else:
+        from iso_core.excitation.records import load_ground_motion
+
+        motion = load_ground_motion(spec.excitation, dt=dt, pga_g=spec.pga_g or 0.1,
+                                    duration_s=spec.duration_s, seed=spec.seed, direction=spec.direction)
+        target = np.column_stack([motion.ax, motion.ay])
+        n = len(target)
+        info.update(kind="record", name=motion.name, source=motion.source, substitute=motion.substitute,
+                    pga_g=motion.pga_g, description=motion.description)
+        if spec.table_mode == "bypass":
+            signal, mode = target, "bypass"
+            info["table"] = "bypass: achieved acceleration = target (idealised table)"
+        elif spec.table_mode == "drive":
+            signal, mode = naive_drive(target, dt), "drive"
+            info["table"] = "uncompensated drive (double integration, not iterated)"
+        else:
+            raise ValueError(f"table mode must be 'drive' or 'bypass', got {spec.table_mode!r}")
+    _check(n >= 2, "the experiment is shorter than two samples")
+    table = TableStep(signal, dt, mode=mode, sensors=sp.sensors, seed=spec.seed + 7)
+    if mode == "drive":
+        strokes = table.params.strokes
+        over = np.max(np.abs(signal), axis=0) > strokes
+        _check(not over.any(), "drive exceeds the table stroke (+-4 in x, +-2 in y): lower the PGA "
+               f"(peak drive {np.max(np.abs(signal), axis=0) / IN} in)")
+    plant = PlantStepper(sp, spec.config, dt, seed=spec.seed, bearing=spec.bearing)
+
+    commands = np.zeros((n, plant.n_u))
+    if spec.command == "blwn":
+        for j, name in enumerate(spec.command_actuators):
+            col = plant.actuator_names.index(name)
+            commands[:, col] = blwn(n * dt, dt, band_hz=(0.0, 50.0), rms=spec.command_rms_m,
+                                    seed=spec.seed + 1000 + j)[:n]
+    return PreparedExperiment(spec=spec, n_steps=n, table=table, plant=plant, commands=commands,
+                              excitation_info=info)
+
+
+class _BagSink:
+    """Writes each step's channels to the bag, one message per loop topic."""
+
+    def __init__(self, bag: BagWriter, plant: PlantStepper) -> None:
+        self.bag = bag
+        self.clock = bag.add_clock("/clock")
+        self.acc = bag.add_accel("/table/acceleration", "table")
+        self.tsens = bag.add_joint_state("/table/sensors", list(TABLE_SENSOR_CHANNELS))
+        self.drive = bag.add_vector3("/table/drive", "table")
+        self.sens = bag.add_joint_state("/plant/sensors", list(plant.sensor_channels))
+        self.truth = bag.add_joint_state("/plant/truth", list(plant.truth_channels))
+        self.react = bag.add_wrench("/plant/base_reaction", "table")
+        self.cmd = bag.add_joint_state("/actuators/command", list(plant.actuator_names)) if plant.n_u else None
+
+    def step(self, stamp: int, ag: Array, ag_meas: Array, drive: Array, y: Array, z: Array,
+             f_bs: Array, u: Array) -> None:
+        self.clock(stamp)
+        self.acc(stamp, (ag[0], ag[1], 0.0), (0.0, 0.0, 0.0))
+        self.tsens(stamp, ag_meas)
+        self.drive(stamp, (drive[0], drive[1], 0.0))
+        self.sens(stamp, y)
+        self.truth(stamp, z)
+        self.react(stamp, (f_bs[0], f_bs[1], 0.0), (0.0, 0.0, f_bs[2]))
+        if self.cmd is not None:
+            self.cmd(stamp, u)
+
+    def diagnostics(self, stamp: int, statuses: list[dict[str, Any]]) -> None:
+        self.bag.write_diagnostics(stamp, statuses)
+
+
+class ArraySink:
+    """Keeps each step's channels in memory (calibration, tests): ``arrays()`` returns them."""
+
+    def __init__(self, n: int, plant: PlantStepper) -> None:
+        self._rows: dict[str, list[Array]] = {k: [] for k in ("ag", "ag_meas", "drive", "y", "z", "f_bs", "u")}
+        self.sensor_channels, self.truth_channels = plant.sensor_channels, plant.truth_channels
+
+    def step(self, stamp: int, ag: Array, ag_meas: Array, drive: Array, y: Array, z: Array,
+             f_bs: Array, u: Array) -> None:
+        for key, value in (("ag", ag), ("ag_meas", ag_meas), ("drive", drive), ("y", y), ("z", z),
+                           ("f_bs", f_bs), ("u", u)):
+            self._rows[key].append(np.array(value, dtype=float))
+
+    def diagnostics(self, stamp: int, statuses: list[dict[str, Any]]) -> None:
+        pass
+
+    def arrays(self) -> dict[str, Array]:
+        return {k: np.array(v) for k, v in self._rows.items()}
+
+
+def _loop(prep: PreparedExperiment, sink: _BagSink | ArraySink, progress: ProgressFn | None) -> tuple[str, str, int]:
+    """The lock-step loop of ARCHITECTURE 3; returns ``(outcome, reason, last step)``."""
+    sp, plant, table = prep.spec, prep.plant, prep.table
+    dt_ns = int(round(sp.dt * 1e9))
+    u_prev = np.zeros(plant.n_u)
+    ag_prev = np.zeros(2)
+    f_bs_prev = np.zeros(3)
+    diag_every = max(1, int(round(DIAGNOSTICS_PERIOD_S / sp.dt)))
+    outcome, reason, k_done = "completed", "", 0
+    try:
+        for k in range(1, prep.n_steps):
+            stamp = k * dt_ns
+            # 1. table[k]: drive d[k], base reaction f_bs[k-1] held
+            ag, ag_meas, drive = table.step(k, f_bs_prev)
+            # 2. plant[k]: command u[k-1] and ground acceleration a_g[k-1] held (ZOH)
+            plant.step(u_prev, ag_prev)
+            y, z, f_bs = plant.measure()
+            # 3./4. estimator and commander (here: the prescribed command)
+            u = prep.commands[k]
+            sink.step(stamp, ag, ag_meas, drive, y, z, f_bs, u)
+            k_done = k
+            if not (np.all(np.isfinite(z)) and abs(z[0]) < DIVERGENCE_DISP and abs(z[1]) < DIVERGENCE_DISP):
+                outcome = "aborted"
+                reason = f"response diverged at t = {k * sp.dt:.4f} s (base displacement beyond 10 in or NaN)"
+                break
+            if k % diag_every == 0:
+                sink.diagnostics(stamp, _statuses(plant, table, "running"))
+            if progress is not None and k % 2000 == 0:
+                progress(k, prep.n_steps - 1)
+            u_prev, ag_prev, f_bs_prev = u, ag, f_bs
+    except KeyboardInterrupt:
+        outcome, reason = "aborted", "interrupted by the user"
+    finally:
+        sink.diagnostics(k_done * dt_ns, _statuses(plant, table, outcome, reason))
+    if progress is not None:
+        progress(prep.n_steps - 1, prep.n_steps - 1)
+    return outcome, reason, k_done
+
+
+def simulate(spec: ExperimentSpec | PreparedExperiment) -> tuple[str, dict[str, Array]]:
+    """Run the loop without recording; return the outcome and the channel arrays (one row a step)."""
+    prep = spec if isinstance(spec, PreparedExperiment) else prepare(spec)
+    sink = ArraySink(prep.n_steps, prep.plant)
+    outcome, reason, _ = _loop(prep, sink, None)
+    return (outcome if not reason else f"{outcome}: {reason}"), sink.arrays()
+
+
+def run_experiment(spec: ExperimentSpec | PreparedExperiment, out: Path, *, overwrite: bool = False,
+                   progress: ProgressFn | None = None) -> RunResult:
+    """Run the lock-step loop (ARCHITECTURE 3) and write the run directory (ARCHITECTURE 5)."""
+    prep = spec if isinstance(spec, PreparedExperiment) else prepare(spec)
+    run_dir = prepare_run_dir(Path(out), overwrite=overwrite)
+    info = _run_info(prep, int(round(prep.spec.dt * 1e9)))
+    write_run_json(run_dir, info)
+    t0 = time.perf_counter()
+    with BagWriter(run_dir / "bag") as bag:
+        outcome, reason, k_done = _loop(prep, _BagSink(bag, prep.plant), progress)
+    wall = time.perf_counter() - t0
+    info.update(outcome=outcome, reason=reason, steps=k_done, wall_s=round(wall, 3),
+                counters=dataclasses.asdict(prep.plant.counters), table_counters=_table_counters(prep.table))
+    write_run_json(run_dir, info)
+    return RunResult(run_dir=run_dir, outcome=outcome, reason=reason, steps=k_done, wall_s=wall)
+
+
+def _statuses(plant: PlantStepper, table: TableStep, state: str, reason: str = "") -> list[dict[str, Any]]:
+    c = plant.counters
+    level = 0 if state in ("running", "completed") else 2
+    if state != "aborted" and (c.bearing_travel or c.actuator_stroke):
+        level = 1
+    values = {"bearing_travel_exceeded": str(c.bearing_travel), "actuator_stroke_hits": str(c.actuator_stroke),
+              "actuator_force_limited": str(c.actuator_force), "state": state}
+    values.update({f"table_{k}": str(v) for k, v in _table_counters(table).items()})
+    return [{"level": level, "name": "isolab/plant", "message": reason or state, "hardware_id": "sim",
+             "values": values}]
+
+
+def _table_counters(table: TableStep) -> dict[str, Any]:
+    t = table.table
+    out: dict[str, list[int]] = {}
+    for name in ("stroke_hits", "drive_overtravel", "acceleration_exceedances", "velocity_exceedances"):
+        out[name] = [int(v) for v in getattr(t, name)]
+    return out
+
+
+def _run_info(prep: PreparedExperiment, dt_ns: int) -> dict[str, Any]:
+    sp = prep.spec
+    specimen_params = dataclasses.asdict(prep.plant.model.specimen)
+    return {
+        "software": {"name": "isolab", "version": iso_core.__version__},
+        "engine": "inproc",
+        "building": sp.building,
+        "config": sp.config,
+        "spec": dataclasses.asdict(sp),
+        "dt": sp.dt,
+        "dt_ns": dt_ns,
+        "n_steps_planned": prep.n_steps - 1,
+        "seeds": {"plant_sensors": sp.seed, "table_sensors": sp.seed + 7, "excitation": sp.seed},
+        "excitation": prep.excitation_info,
+        "controller": None,
+        "drive_file": None,
+        "channels": {"sensors": list(prep.plant.sensor_channels), "truth": list(prep.plant.truth_channels),
+                     "commands": list(prep.plant.actuator_names), "table_sensors": list(TABLE_SENSOR_CHANNELS)},
+        "specimen": specimen_params,
+        "table": dataclasses.asdict(prep.table.params),
+        "outcome": "running",
+        "reason": "",
+        "started_unix": time.time(),
+    }

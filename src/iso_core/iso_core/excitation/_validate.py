@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,7 +75,7 @@ def n_samples(duration_s: object, dt: object) -> tuple[int, float, float]:
 def check_band(band_hz: object, dt: float) -> tuple[float, float]:
     """Return ``(f_lo, f_hi)``; raise unless ``0 <= f_lo < f_hi <= 1/(2 dt)`` (Nyquist)."""
     try:
-        lo_raw, hi_raw = band_hz  # type: ignore[misc]
+        lo_raw, hi_raw = cast("tuple[object, object]", band_hz)
     except (TypeError, ValueError):
         raise ExcitationError(f"band_hz must be a pair (f_lo, f_hi) in Hz, got {band_hz!r}") from None
     lo = non_negative_float("band_hz[0]", lo_raw)

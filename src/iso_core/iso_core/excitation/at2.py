@@ -99,7 +99,7 @@ class Record:
     @property
     def accel(self) -> Array:
         """Ground acceleration [m/s^2] (``accel_g`` times ``iso_core.units.G``), a new array."""
-        return self.accel_g * G
+        return np.asarray(self.accel_g * G, dtype=np.float64)
 
     @property
     def pga_g(self) -> float:
@@ -114,7 +114,7 @@ class Record:
     @property
     def time(self) -> Array:
         """Sample times ``k dt`` [s], starting at 0."""
-        return np.arange(self.npts) * self.dt
+        return np.asarray(np.arange(self.npts) * self.dt, dtype=np.float64)
 
 
 def _parse_npts_dt(line: str, where: str) -> tuple[int, float]:
@@ -161,13 +161,13 @@ def _parse_values(lines: list[str], first_line_no: int, where: str) -> Array:
     if not np.all(finite):
         index = int(np.flatnonzero(~finite)[0])
         count = 0
+        line_no = first_line_no
         for offset, text in enumerate(lines):
             count += len(text.split())
             if count > index:
+                line_no = first_line_no + offset
                 break
-        raise ExcitationError(
-            f"{where}: line {first_line_no + offset}: value {tokens[index]!r} (point {index + 1}) is not finite"
-        )
+        raise ExcitationError(f"{where}: line {line_no}: value {tokens[index]!r} (point {index + 1}) is not finite")
     return values
 
 

@@ -16,7 +16,7 @@ __all__ = ["drive_acceleration", "naive_drive"]
 Array = NDArray[np.float64]
 
 
-def naive_drive(accel: Array, dt: float, *, highpass_hz: float = 0.15, order: int = 4) -> Array:
+def naive_drive(accel: Array, dt: float, *, highpass_hz: float = 0.4, order: int = 4) -> Array:
     """Displacement drive whose second derivative is ``accel`` above ``highpass_hz``.
 
     ``accel`` has shape (n,) or (n, axes); the result has the same shape [m].

@@ -14,6 +14,7 @@ available on a machine (see :mod:`iso_core.excitation.records`) and are always m
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,9 +25,9 @@ from ._validate import check_seed, n_samples, non_negative_float, positive_float
 from .errors import ExcitationError
 
 __all__ = [
+    "DEFAULT_ENVELOPE",
     "KANAI_TAJIMI_W_G",
     "KANAI_TAJIMI_ZETA_G",
-    "DEFAULT_ENVELOPE",
     "Envelope",
     "kanai_tajimi_filter",
     "kanai_tajimi_motion",
@@ -94,7 +95,7 @@ def _as_envelope(envelope: object) -> Envelope | None:
     if envelope is None or isinstance(envelope, Envelope):
         return envelope
     try:
-        t_rise, t_strong, decay = envelope  # type: ignore[misc]
+        t_rise, t_strong, decay = cast("tuple[float, float, float]", envelope)
     except (TypeError, ValueError):
         raise ExcitationError(
             f"envelope must be an Envelope, a (t_rise_s, t_strong_s, decay_per_s) triple or None, got {envelope!r}"

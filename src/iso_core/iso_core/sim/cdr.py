@@ -370,7 +370,7 @@ def decode_diagnostic_arrays(
     store = typestore if typestore is not None else _jazzy_typestore()
     records = []
     for data in raw:
-        msg: Any = store.deserialize_cdr(bytes(data), DIAGNOSTIC_ARRAY)
+        msg: Any = _deserialize(store, bytes(data), DIAGNOSTIC_ARRAY)
         stamp = msg.header.stamp
         records.append(
             DiagnosticArrayRecord(
@@ -505,6 +505,14 @@ def decode_joint_state_positions(
     return _decode_joint_state_generic(_as_list(raw), typestore)
 
 
+def _deserialize(store: Typestore, data: bytes, msgtype: str) -> Any:
+    """rosbags ``deserialize_cdr`` with its errors turned into ``ValueError``."""
+    try:
+        return store.deserialize_cdr(data, msgtype)
+    except Exception as err:  # rosbags raises SerdeError (and struct/unicode errors inside it)
+        raise ValueError(f"not a valid {msgtype} CDR message ({err})") from None
+
+
 def _as_list(raw: RawMessages) -> list[bytes]:
     """Messages as a list of bytes (for the generic per-message paths)."""
     if isinstance(raw, np.ndarray):
@@ -515,7 +523,7 @@ def _as_list(raw: RawMessages) -> list[bytes]:
 def _decode_joint_state_generic(raw: list[bytes], typestore: Typestore | None) -> DecodedArrays:
     """Per-message JointState decoding through rosbags; channels are the union of all names."""
     store = typestore if typestore is not None else _jazzy_typestore()
-    msgs: list[Any] = [store.deserialize_cdr(data, JOINT_STATE) for data in raw]
+    msgs: list[Any] = [_deserialize(store, data, JOINT_STATE) for data in raw]
     index: dict[str, int] = {}
     for msg in msgs:
         if len(msg.position) != len(msg.name):
@@ -542,7 +550,9 @@ def _decode_stamped_doubles(
     rows = stack_raw(raw)
     if rows is not None and rows.shape[0] == 0:
         return DecodedArrays(np.zeros(0, np.int64), names, np.zeros((0, count)))
-    if rows is not None and _is_little_endian_cdr(rows) and rows.shape[1] >= 16 + 8 * count:
+    if rows is not None and _is_little_endian_cdr(rows):
+        if rows.shape[1] < 16 + 8 * count:
+            raise ValueError(f"{msgtype}: messages of {rows.shape[1]} bytes are too short")
         strlen = _column(rows, 12, "<u4").astype(np.int64)
         # doubles start at the 8-aligned relative offset after the frame id string
         start = 4 + (12 + strlen + 7) // 8 * 8
@@ -560,7 +570,7 @@ def _decode_stamped_generic(
     stamps = np.empty(len(raw), np.int64)
     values = np.empty((len(raw), len(names)))
     for row, data in enumerate(raw):
-        msg: Any = store.deserialize_cdr(data, msgtype)
+        msg: Any = _deserialize(store, data, msgtype)
         stamps[row] = int(msg.header.stamp.sec) * NS_PER_S + int(msg.header.stamp.nanosec)
         body = msg.accel if msgtype == ACCEL_STAMPED else msg.wrench if msgtype == WRENCH_STAMPED else msg
         for col, name in enumerate(names):
@@ -595,6 +605,6 @@ def decode_clock(raw: RawMessages, *, typestore: Typestore | None = None) -> Dec
         stamps = _stamps_of(rows)
     else:
         store = typestore if typestore is not None else _jazzy_typestore()
-        msgs: list[Any] = [store.deserialize_cdr(data, CLOCK) for data in _as_list(raw)]
+        msgs: list[Any] = [_deserialize(store, data, CLOCK) for data in _as_list(raw)]
         stamps = np.array([int(m.clock.sec) * NS_PER_S + int(m.clock.nanosec) for m in msgs], np.int64)
     return DecodedArrays(stamps, CLOCK_NAMES, (stamps / NS_PER_S).reshape(-1, 1))

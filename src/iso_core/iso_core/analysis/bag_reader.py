@@ -1,0 +1,820 @@
+"""Read a run's rosbag2 bag into arrays: one ``(n, channels)`` float64 matrix per loop topic.
+
+This is the one place that maps topic names to arrays (ARCHITECTURE.md section 1). MCAP bags
+(what :class:`iso_core.sim.bag_writer.BagWriter` and the recorder write) are read by a small
+vectorised MCAP scanner: chunks are decompressed whole, message records are located once, and each
+topic's messages are gathered into an ``(n, L)`` byte matrix that the fixed-layout decoders of
+:mod:`iso_core.sim.cdr` turn into arrays without a Python loop per message. rosbags' own MCAP
+reader works message by message (several microseconds each) and rejects a file without footer;
+this scanner needs neither the summary nor the footer, so the readable prefix of a truncated
+bag (crashed or killed writer, copy cut short) can be recovered with ``allow_truncated=True``.
+Other storages (sqlite3) and file/message compression go through :class:`rosbags.rosbag2.Reader`.
+
+MCAP layout used (https://mcap.dev/spec): magic ``\\x89MCAP0\\r\\n``, then records
+``opcode (1 B) | length (uint64 LE) | payload``. Schema 0x03, Channel 0x04 and Message 0x05
+records appear in the data section or inside Chunk 0x06 records (optionally zstd/lz4 compressed);
+DataEnd 0x0F closes the data section, the summary and a 37-byte Footer 0x02 plus magic follow.
+"""
+
+from __future__ import annotations
+
+import struct
+import sys
+import zlib
+from collections import defaultdict
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from iso_core.sim import cdr
+
+if sys.version_info >= (3, 14):  # pragma: no cover
+    from compression import zstd
+else:
+    from backports import zstd
+
+if TYPE_CHECKING:
+    from rosbags.typesys.store import Typestore
+
+__all__ = ["BagData", "BagError", "TopicData", "read_bag", "resolve_bag_dir"]
+
+
+class BagError(ValueError):
+    """A bag cannot be read as asked; the message names the file and the problem in one line."""
+
+
+# --------------------------------------------------------------------------------------------------
+# results
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TopicData:
+    """One topic of a bag as arrays.
+
+    Attributes
+    ----------
+    topic, msgtype
+        Topic name and ROS 2 message type (``pkg/msg/Type``).
+    stamps_ns
+        int64 header stamps [ns] (the clock for ``Clock``; the log time for types without header).
+    names
+        Channel names: ``JointState.name``; field paths for geometry types (``'linear.x'`` ...);
+        ``('clock',)`` for ``Clock``; empty for non-array types.
+    values
+        float64 ``(n, len(names))``, one row per message, in log-time order.
+    log_times_ns
+        int64 bag log times [ns] (equal to ``stamps_ns`` in our bags).
+    messages
+        Decoded messages of non-array types (``DiagnosticArrayRecord`` for diagnostics), else empty.
+    """
+
+    topic: str
+    msgtype: str
+    stamps_ns: np.ndarray
+    names: tuple[str, ...]
+    values: np.ndarray
+    log_times_ns: np.ndarray
+    messages: tuple[Any, ...] = ()
+
+    def __len__(self) -> int:
+        """Number of messages."""
+        return int(self.stamps_ns.shape[0])
+
+    def time(self) -> np.ndarray:
+        """Header stamps in seconds (float64)."""
+        return self.stamps_ns / cdr.NS_PER_S
+
+    def index(self, name: str) -> int:
+        """Column of channel ``name``; ``KeyError`` naming the channels otherwise."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise KeyError(
+                f"topic {self.topic} has no channel {name!r}; channels: {', '.join(self.names) or '(none)'}"
+            ) from None
+
+    def channel(self, name: str) -> np.ndarray:
+        """Values of channel ``name`` (a view into :attr:`values`)."""
+        return self.values[:, self.index(name)]
+
+
+@dataclass(frozen=True)
+class BagData:
+    """All topics read from one bag.
+
+    ``complete`` is False when the bag was truncated or corrupt and only its readable prefix was
+    read (``read_bag(..., allow_truncated=True)``); ``problem`` then says what was wrong.
+    ``skipped`` lists topics whose message type could not be decoded (not requested explicitly).
+    """
+
+    path: Path
+    topics: dict[str, TopicData]
+    complete: bool = True
+    problem: str = ""
+    skipped: tuple[str, ...] = ()
+
+    def topic(self, name: str) -> TopicData:
+        """Topic ``name``; :class:`BagError` naming the available topics otherwise."""
+        try:
+            return self.topics[name]
+        except KeyError:
+            raise BagError(
+                f"{self.path}: no topic {name}; it has {', '.join(self.topics) or 'no topics'}"
+            ) from None
+
+    def channel(self, topic: str, name: str) -> np.ndarray:
+        """Values of channel ``name`` of ``topic`` (one per message)."""
+        data = self.topic(topic)
+        try:
+            return data.channel(name)
+        except KeyError as err:
+            raise BagError(f"{self.path}: {err.args[0]}") from None
+
+    def time(self, topic: str) -> np.ndarray:
+        """Header stamps of ``topic`` in seconds."""
+        return self.topic(topic).time()
+
+    @property
+    def diagnostics(self) -> tuple[cdr.DiagnosticArrayRecord, ...]:
+        """The decoded ``/diagnostics`` messages (empty if the bag has none)."""
+        data = self.topics.get("/diagnostics")
+        return () if data is None else tuple(data.messages)
+
+
+# --------------------------------------------------------------------------------------------------
+# entry point
+# --------------------------------------------------------------------------------------------------
+
+
+def resolve_bag_dir(path: Path | str) -> Path:
+    """Return the bag directory of ``path``: a bag directory itself, or a run directory's ``bag/``."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag or run directory")
+    if not path.is_dir():
+        raise BagError(f"{path}: not a directory (a bag is a directory with metadata.yaml)")
+    if (path / "run.json").is_file() and (path / "bag").is_dir():
+        return path / "bag"
+    return path
+
+
+def read_bag(
+    path: Path | str,
+    *,
+    topics: Iterable[str] | None = None,
+    allow_truncated: bool = False,
+) -> BagData:
+    """Read a bag (or a run directory's ``bag/``) into :class:`BagData`.
+
+    Parameters
+    ----------
+    path
+        Bag directory (with ``metadata.yaml``) or run directory (with ``run.json`` and ``bag/``).
+    topics
+        Topics to read (default: all); a requested topic missing from the bag is a :class:`BagError`.
+    allow_truncated
+        Read the readable prefix of a truncated or corrupt MCAP bag (also without
+        ``metadata.yaml``) instead of raising; the result then has ``complete=False``.
+
+    Raises
+    ------
+    BagError
+        Missing directory, no ``metadata.yaml``, truncated or corrupt file (unless
+        ``allow_truncated``), missing requested topics, undecodable messages.
+    """
+    bag_dir = resolve_bag_dir(path)
+    wanted = None if topics is None else tuple(dict.fromkeys(topics))
+    source = _load(bag_dir, wanted, allow_truncated)
+    if wanted is not None:
+        missing = [name for name in wanted if name not in source.topics]
+        if missing:
+            raise BagError(
+                f"{bag_dir}: missing topics {', '.join(missing)}; "
+                f"it has {', '.join(source.topics) or 'no topics'}"
+            )
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    result: dict[str, TopicData] = {}
+    skipped: list[str] = []
+    for name, raw in source.topics.items():
+        decoded = _decode_topic(bag_dir, raw, typestore)
+        if decoded is None:
+            if wanted is not None:
+                raise BagError(f"{bag_dir}: topic {name} has type {raw.msgtype}, which cannot be decoded")
+            skipped.append(name)
+        else:
+            result[name] = decoded
+    return BagData(bag_dir, result, source.complete, source.problem, tuple(skipped))
+
+
+# --------------------------------------------------------------------------------------------------
+# raw collection (storage level)
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _RawTopic:
+    """Serialized messages of one topic: blocks of equal-length rows or lists of buffers."""
+
+    topic: str
+    msgtype: str
+    blocks: list[np.ndarray | list[bytes]] = field(default_factory=list)
+    log_times: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def count(self) -> int:
+        return sum(len(block) for block in self.blocks)
+
+    def messages(self) -> tuple[cdr.RawMessages, np.ndarray]:
+        """All messages in log-time order (an ``(n, L)`` matrix when all have one length) and times."""
+        times = np.concatenate(self.log_times) if self.log_times else np.zeros(0, np.int64)
+        widths = {block.shape[1] for block in self.blocks if isinstance(block, np.ndarray)}
+        raw: cdr.RawMessages
+        if all(isinstance(block, np.ndarray) for block in self.blocks) and len(widths) <= 1:
+            arrays = [block for block in self.blocks if isinstance(block, np.ndarray)]
+            raw = np.concatenate(arrays) if arrays else np.zeros((0, 0), np.uint8)
+        else:
+            raw = [item.tobytes() if isinstance(item, np.ndarray) else item for b in self.blocks for item in b]
+        if times.size > 1 and bool(np.any(np.diff(times) < 0)):
+            order = np.argsort(times, kind="stable")
+            times = times[order]
+            raw = raw[order] if isinstance(raw, np.ndarray) else [raw[i] for i in order]
+        return raw, times
+
+
+@dataclass
+class _Source:
+    """What the storage layer found: raw topics plus completeness."""
+
+    topics: dict[str, _RawTopic]
+    complete: bool = True
+    problem: str = ""
+
+
+def _load(bag_dir: Path, wanted: Sequence[str] | None, allow_truncated: bool) -> _Source:
+    """Collect the raw messages of ``bag_dir`` (MCAP scanner, or rosbags for other storages)."""
+    meta_path = bag_dir / "metadata.yaml"
+    if not meta_path.is_file():
+        files = sorted(bag_dir.glob("*.mcap"))
+        if allow_truncated and files:
+            source = _scan_files(files, wanted, {}, allow_truncated=True)
+            note = f"{meta_path.name} missing (writer did not finish)"
+            return _Source(source.topics, False, f"{note}; {source.problem}" if source.problem else note)
+        hint = "; allow_truncated=True reads the MCAP file" if files else ""
+        raise BagError(f"{meta_path}: missing, {bag_dir} is not a finished rosbag2 bag{hint}")
+    info = _read_metadata(meta_path)
+    storage = str(info.get("storage_identifier", ""))
+    compression_mode = str(info.get("compression_mode", "") or "")
+    if storage != "mcap" or compression_mode:
+        return _load_with_rosbags(bag_dir, wanted)
+    rel_paths = info.get("relative_file_paths") or []
+    files = [bag_dir / str(rel) for rel in rel_paths]
+    for file in files:
+        if not file.is_file():
+            raise BagError(f"{file}: listed in {meta_path.name} but missing")
+    counts = {
+        str(item["topic_metadata"]["name"]): int(item.get("message_count", 0))
+        for item in info.get("topics_with_message_count") or []
+    }
+    types = {
+        str(item["topic_metadata"]["name"]): str(item["topic_metadata"]["type"])
+        for item in info.get("topics_with_message_count") or []
+    }
+    source = _scan_files(files, wanted, types, allow_truncated=allow_truncated)
+    mismatch = [
+        f"{name} {source.topics[name].count if name in source.topics else 0}/{count}"
+        for name, count in counts.items()
+        if (wanted is None or name in wanted)
+        and (source.topics[name].count if name in source.topics else 0) != count
+    ]
+    if mismatch and source.complete:
+        source.complete = False
+        source.problem = f"message counts differ from {meta_path.name} (read/listed): {', '.join(mismatch)}"
+        if not allow_truncated:
+            raise BagError(f"{files[0] if len(files) == 1 else bag_dir}: corrupt: {source.problem}")
+    for name, msgtype in types.items():  # topics without messages are still topics of the bag
+        if (wanted is None or name in wanted) and name not in source.topics:
+            source.topics[name] = _RawTopic(name, msgtype)
+    return source
+
+
+def _read_metadata(meta_path: Path) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping of ``metadata.yaml``."""
+    from ruamel.yaml import YAML, YAMLError
+
+    try:
+        doc = YAML(typ="safe").load(meta_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, YAMLError) as err:
+        raise BagError(f"{meta_path}: cannot be read as YAML ({type(err).__name__})") from None
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"{meta_path}: no rosbag2_bagfile_information; not a rosbag2 metadata file")
+    return info
+
+
+def _load_with_rosbags(bag_dir: Path, wanted: Sequence[str] | None) -> _Source:
+    """Collect raw messages through rosbags' generic reader (sqlite3, file/message compression)."""
+    from rosbags.rosbag2 import Reader, ReaderError
+
+    topics: dict[str, _RawTopic] = {}
+    lists: dict[str, tuple[list[bytes], list[int]]] = defaultdict(lambda: ([], []))
+    try:
+        with Reader(bag_dir) as reader:
+            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            for conn in connections:
+                topics.setdefault(conn.topic, _RawTopic(conn.topic, conn.msgtype))
+            for conn, timestamp, data in reader.messages(connections=connections):
+                raw_list, times = lists[conn.topic]
+                raw_list.append(bytes(data))
+                times.append(timestamp)
+    except ReaderError as err:
+        raise BagError(f"{bag_dir}: truncated or corrupt bag: {err}") from None
+    for name, (raw_list, times) in lists.items():
+        topics[name].blocks.append(raw_list)
+        topics[name].log_times.append(np.asarray(times, np.int64))
+    return _Source(topics)
+
+
+# --------------------------------------------------------------------------------------------------
+# MCAP scanner
+# --------------------------------------------------------------------------------------------------
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+_OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_INDEX, _OP_DATA_END = (
+    0x02, 0x03, 0x04, 0x05, 0x06, 0x07, 0x0F
+)
+_OP_NAMES = {
+    0x01: "Header", 0x02: "Footer", 0x03: "Schema", 0x04: "Channel", 0x05: "Message", 0x06: "Chunk",
+    0x07: "MessageIndex", 0x08: "ChunkIndex", 0x09: "Attachment", 0x0A: "AttachmentIndex",
+    0x0B: "Statistics", 0x0C: "Metadata", 0x0D: "MetadataIndex", 0x0E: "SummaryOffset", 0x0F: "DataEnd",
+}  # fmt: skip
+_FOOTER_SIZE = 1 + 8 + 20 + len(MCAP_MAGIC)
+_MESSAGE_HEAD = 2 + 4 + 8 + 8  # channel id, sequence, log time, publish time
+_REC = struct.Struct("<BQ")
+_U16 = struct.Struct("<H")
+_U32 = struct.Struct("<I")
+_U64 = struct.Struct("<Q")
+_CHUNK_HEAD = struct.Struct("<QQQI")
+_GATHER_ELEMENTS = 2**21
+"""Largest gather index (rows x bytes) built at once: keeps memory at a few MB per step."""
+
+
+class _CorruptError(Exception):
+    """Internal: the file is unreadable from here on (the message says why and where)."""
+
+
+@dataclass
+class _Scan:
+    """State of one MCAP file scan."""
+
+    path: Path
+    wanted: Sequence[str] | None
+    types: dict[str, str]
+    schemas: dict[int, str] = field(default_factory=dict)
+    channels: dict[int, tuple[str, int]] = field(default_factory=dict)
+    blocks: dict[int, list[tuple[np.ndarray | list[bytes], np.ndarray]]] = field(
+        default_factory=lambda: defaultdict(list)
+    )
+    compressions: set[str] = field(default_factory=set)
+
+    def wants(self, channel_id: int) -> bool:
+        """True if messages of ``channel_id`` are to be read (its Channel record must come first)."""
+        known = self.channels.get(channel_id)
+        if known is None:
+            raise _CorruptError(f"Message on channel {channel_id}, which has no preceding Channel record")
+        return self.wanted is None or known[0] in self.wanted
+
+    def mark(self) -> dict[int, int]:
+        """Block counts per channel, to undo a chunk that turns out corrupt (see :meth:`undo`)."""
+        return {channel_id: len(blocks) for channel_id, blocks in self.blocks.items()}
+
+    def undo(self, mark: dict[int, int]) -> None:
+        """Drop every block collected after :meth:`mark`."""
+        for channel_id in list(self.blocks):
+            if channel_id in mark:
+                del self.blocks[channel_id][mark[channel_id] :]
+            else:
+                del self.blocks[channel_id]
+
+
+@dataclass
+class _PendingChunk:
+    """A complete Chunk record and the MessageIndex records (body, end) that follow it."""
+
+    record: int
+    body: int
+    end: int
+    index: list[tuple[int, int]] = field(default_factory=list)
+
+
+def _scan_files(
+    files: Sequence[Path], wanted: Sequence[str] | None, types: dict[str, str], *, allow_truncated: bool
+) -> _Source:
+    """Scan MCAP files in order and merge their topics; stop at the first damaged file."""
+    topics: dict[str, _RawTopic] = {}
+    problems: list[str] = []
+    for file in files:
+        scan = _Scan(file, wanted, types)
+        problem = _scan_mcap(scan)
+        if problem and not allow_truncated:
+            raise BagError(
+                f"{file}: truncated or corrupt MCAP file ({problem}); "
+                "read_bag(..., allow_truncated=True) reads the readable prefix"
+            )
+        _merge(scan, topics)
+        if problem:
+            problems.append(f"{file.name}: {problem}")
+            break
+    return _Source(topics, not problems, "; ".join(problems))
+
+
+def _merge(scan: _Scan, topics: dict[str, _RawTopic]) -> None:
+    """Move the scanned channels of one file into per-topic collections."""
+    for channel_id, blocks in scan.blocks.items():
+        name, schema_id = scan.channels[channel_id]
+        if scan.wanted is not None and name not in scan.wanted:
+            continue
+        msgtype = scan.schemas.get(schema_id) or scan.types.get(name, "")
+        raw = topics.setdefault(name, _RawTopic(name, msgtype))
+        if raw.msgtype != msgtype:
+            raise BagError(f"{scan.path}: topic {name} has two types, {raw.msgtype} and {msgtype}")
+        for block, times in blocks:
+            raw.blocks.append(block)
+            raw.log_times.append(times)
+    for channel_id, (name, schema_id) in scan.channels.items():
+        if (scan.wanted is None or name in scan.wanted) and channel_id not in scan.blocks:
+            topics.setdefault(name, _RawTopic(name, scan.schemas.get(schema_id) or scan.types.get(name, "")))
+
+
+def _scan_mcap(scan: _Scan) -> str:
+    """Scan the data section of one MCAP file; return '' if it is complete, else what is wrong."""
+    try:
+        data = scan.path.read_bytes()
+    except OSError as err:
+        raise BagError(f"{scan.path}: cannot be read ({err.strerror})") from None
+    if data[: len(MCAP_MAGIC)] != MCAP_MAGIC:
+        raise BagError(f"{scan.path}: not an MCAP file (bad magic)")
+    try:
+        _scan_data_section(scan, data)
+    except _CorruptError as err:
+        return str(err)
+    if not _has_footer(data):
+        return f"no MCAP footer, file cut at {len(data)} bytes"
+    return ""
+
+
+def _has_footer(data: bytes) -> bool:
+    """True if ``data`` ends in a Footer record plus the closing magic."""
+    return (
+        len(data) >= len(MCAP_MAGIC) + _FOOTER_SIZE
+        and data.endswith(MCAP_MAGIC)
+        and data[-_FOOTER_SIZE] == _OP_FOOTER
+    )
+
+
+def _op_name(op: int) -> str:
+    return _OP_NAMES.get(op, f"opcode 0x{op:02x}")
+
+
+def _scan_data_section(scan: _Scan, data: bytes) -> None:
+    """Walk the top-level records up to DataEnd, collecting everything readable.
+
+    Raises :class:`_CorruptError` at the first cut or unreadable record, after collecting every
+    message before it (including the complete start of a cut-off chunk).
+    """
+    messages: dict[int, list[int]] = defaultdict(list)
+    pending: _PendingChunk | None = None
+    pos, stop = len(MCAP_MAGIC), len(data)
+    try:
+        while pos < stop:
+            if pos + 9 > stop:
+                raise _CorruptError(f"file cut at {stop} bytes inside a record header")
+            op, size = _REC.unpack_from(data, pos)
+            body, end = pos + 9, pos + 9 + size
+            if end > stop:
+                if pending is not None:
+                    _finish_chunk(scan, data, pending)
+                    pending = None
+                if op == _OP_CHUNK:
+                    _partial_chunk(scan, data, body, stop)
+                raise _CorruptError(
+                    f"file cut at {stop} bytes inside a {_op_name(op)} record "
+                    f"(starts at byte {pos}, {size} bytes announced)"
+                )
+            if op == _OP_INDEX and pending is not None:
+                pending.index.append((body, end))
+                pos = end
+                continue
+            if pending is not None:
+                _finish_chunk(scan, data, pending)
+                pending = None
+            if op == _OP_CHUNK:
+                pending = _PendingChunk(pos, body, end)
+            elif op == _OP_MESSAGE:
+                messages[_U16.unpack_from(data, body)[0]].append(pos)
+            elif op == _OP_SCHEMA:
+                _schema(scan, data, body)
+            elif op == _OP_CHANNEL:
+                _channel(scan, data, body)
+            elif op == _OP_DATA_END:
+                return
+            pos = end
+        if pending is not None:
+            _finish_chunk(scan, data, pending)
+        raise _CorruptError(f"no DataEnd record, file cut at {stop} bytes")
+    finally:
+        _collect(scan, data, messages)
+
+
+def _walk(scan: _Scan, data: bytes, pos: int, stop: int) -> None:
+    """Walk the records of ``data[pos:stop]`` inside a chunk (messages, schemas, channels)."""
+    messages: dict[int, list[int]] = defaultdict(list)
+    unpack_rec = _REC.unpack_from
+    try:
+        while pos < stop:
+            if pos + 9 > stop:
+                raise _CorruptError(f"record header cut at byte {pos}")
+            op, size = unpack_rec(data, pos)
+            body = pos + 9
+            if body + size > stop:
+                raise _CorruptError(f"{_op_name(op)} record at byte {pos} overruns its chunk")
+            if op == _OP_MESSAGE:
+                messages[_U16.unpack_from(data, body)[0]].append(pos)
+            elif op == _OP_SCHEMA:
+                _schema(scan, data, body)
+            elif op == _OP_CHANNEL:
+                _channel(scan, data, body)
+            elif op == _OP_CHUNK:
+                raise _CorruptError(f"nested chunk at byte {pos}")
+            pos = body + size
+    finally:
+        _collect(scan, data, messages)
+
+
+def _string(data: bytes, pos: int) -> tuple[str, int]:
+    """MCAP string (uint32 length + UTF-8) at ``pos``; return (text, next offset)."""
+    (size,) = _U32.unpack_from(data, pos)
+    if pos + 4 + size > len(data):
+        raise struct.error("string overruns its record")
+    return bytes(data[pos + 4 : pos + 4 + size]).decode("utf-8"), pos + 4 + size
+
+
+def _schema(scan: _Scan, data: bytes, pos: int) -> None:
+    """Record a Schema record (id -> message type name)."""
+    try:
+        (schema_id,) = _U16.unpack_from(data, pos)
+        name, _ = _string(data, pos + 2)
+    except (struct.error, UnicodeDecodeError) as err:
+        raise _CorruptError(f"bad Schema record at byte {pos - 9}: {err}") from None
+    scan.schemas[schema_id] = name
+
+
+def _channel(scan: _Scan, data: bytes, pos: int) -> None:
+    """Record a Channel record (id -> topic, schema id)."""
+    try:
+        channel_id, schema_id = struct.unpack_from("<HH", data, pos)
+        name, _ = _string(data, pos + 4)
+    except (struct.error, UnicodeDecodeError) as err:
+        raise _CorruptError(f"bad Channel record at byte {pos - 9}: {err}") from None
+    scan.channels[channel_id] = (name, schema_id)
+
+
+def _chunk_head(data: bytes, body: int) -> tuple[int, int, str, int, int]:
+    """Parse a Chunk header: (uncompressed size, crc, compression, payload start, payload size)."""
+    _start, _end, size, crc = _CHUNK_HEAD.unpack_from(data, body)
+    compression, pos = _string(data, body + _CHUNK_HEAD.size)
+    (payload_size,) = _U64.unpack_from(data, pos)
+    return size, crc, compression, pos + 8, payload_size
+
+
+def _decompress(compression: str, payload: bytes, size: int) -> bytes:
+    """Decompress one chunk's records; raise :class:`_CorruptError` on any mismatch."""
+    if compression not in ("", "zstd", "lz4"):
+        raise _CorruptError(f"unsupported chunk compression {compression!r}")
+    try:
+        if compression == "zstd":
+            raw = zstd.decompress(payload)
+        elif compression == "lz4":
+            import lz4.frame
+
+            raw = lz4.frame.decompress(payload)
+        else:
+            raw = bytes(payload)
+    except Exception as err:  # the decompressors raise their own error types
+        raise _CorruptError(f"{compression} data corrupt ({err})") from None
+    if len(raw) != size:
+        raise _CorruptError(f"{len(raw)} bytes decompressed, {size} announced")
+    return raw
+
+
+def _finish_chunk(scan: _Scan, data: bytes, chunk: _PendingChunk) -> None:
+    """Decompress one complete Chunk record and collect its messages.
+
+    With a MessageIndex for the chunk, message records are located from the index (validated:
+    each entry must point at a Message record of its channel, records must not overlap) and only
+    the bytes the index does not cover are walked (schemas, channels, unindexed messages). Without
+    a usable index the whole chunk is walked.
+    """
+    where = f"Chunk record at byte {chunk.record}"
+    mark = scan.mark()
+    try:
+        size, crc, compression, start, payload_size = _chunk_head(data, chunk.body)
+    except (struct.error, UnicodeDecodeError) as err:
+        raise _CorruptError(f"{where}: bad header ({err})") from None
+    if start + payload_size > chunk.end:
+        raise _CorruptError(f"{where}: compressed size exceeds the record")
+    try:  # all or nothing: a chunk found corrupt contributes no messages
+        raw = _decompress(compression, data[start : start + payload_size], size)
+        if crc and zlib.crc32(raw) != crc:
+            raise _CorruptError("CRC mismatch")
+        scan.compressions.add(compression)
+        located = _locate_indexed(raw, _message_index(data, chunk.index))
+        if located is None:
+            _walk(scan, raw, 0, len(raw))
+            return
+        offsets, gaps = located
+        for gap_start, gap_end in gaps:
+            _walk(scan, raw, gap_start, gap_end)
+        _collect(scan, raw, offsets)
+    except _CorruptError as err:
+        scan.undo(mark)
+        raise _CorruptError(f"{where}: {err}") from None
+
+
+def _message_index(data: bytes, records: Sequence[tuple[int, int]]) -> dict[int, np.ndarray]:
+    """Message record offsets per channel from MessageIndex records (empty if unusable)."""
+    index: dict[int, np.ndarray] = {}
+    for body, end in records:
+        if end - body < 6:
+            return {}
+        channel_id, length = struct.unpack_from("<HI", data, body)
+        if length % 16 or body + 6 + length != end or channel_id in index:
+            return {}
+        pairs = np.frombuffer(data, "<u8", count=length // 8, offset=body + 6).reshape(-1, 2)
+        index[channel_id] = pairs[:, 1]
+    return index
+
+
+def _locate_indexed(
+    raw: bytes, index: dict[int, np.ndarray]
+) -> tuple[dict[int, np.ndarray], list[tuple[int, int]]] | None:
+    """Validate the index against the chunk; return (offsets per channel, uncovered byte ranges)."""
+    if not index:
+        return None
+    size = len(raw)
+    starts_u = np.concatenate(list(index.values()))
+    if starts_u.size == 0 or int(starts_u.max()) > size - 9 - _MESSAGE_HEAD:
+        return None
+    starts = starts_u.astype(np.int64)
+    channels = np.concatenate([np.full(v.size, k, np.int64) for k, v in index.items()])
+    order = np.argsort(starts, kind="stable")
+    starts, channels = starts[order], channels[order]
+    buf = np.frombuffer(raw, np.uint8)
+    sizes = _gather_u64(buf, starts + 1)
+    if (
+        bool(np.any(buf[starts] != _OP_MESSAGE))
+        or bool(np.any(_gather_u16(buf, starts + 9) != channels))
+        or bool(np.any(sizes > size))
+    ):
+        return None
+    ends = starts + 9 + sizes.astype(np.int64)
+    if int(ends[-1]) > size or bool(np.any(ends[:-1] > starts[1:])):
+        return None
+    holes = np.flatnonzero(ends[:-1] != starts[1:])
+    gaps = [(int(ends[i]), int(starts[i + 1])) for i in holes]
+    if starts[0] > 0:
+        gaps.insert(0, (0, int(starts[0])))
+    if ends[-1] < size:
+        gaps.append((int(ends[-1]), size))
+    return {k: starts[channels == k] for k in index}, gaps
+
+
+def _partial_chunk(scan: _Scan, data: bytes, body: int, stop: int) -> None:
+    """Collect the complete records at the start of a cut-off chunk (best effort, streaming)."""
+    try:
+        _size, _crc, compression, start, _payload = _chunk_head(data, body)
+        payload = data[start:stop]
+        if compression == "zstd":
+            raw = zstd.ZstdDecompressor().decompress(payload)
+        elif compression == "lz4":
+            import lz4.frame
+
+            raw = lz4.frame.LZ4FrameDecompressor().decompress(payload)
+        elif compression == "":
+            raw = bytes(payload)
+        else:
+            return
+    except Exception:  # nothing recoverable in this chunk
+        return
+    mark = scan.mark()
+    try:
+        _walk(scan, raw, 0, _complete_prefix(raw))
+    except _CorruptError:
+        scan.undo(mark)
+
+
+def _complete_prefix(raw: bytes) -> int:
+    """Length of the run of complete records at the start of ``raw``."""
+    pos = 0
+    while pos + 9 <= len(raw):
+        _op, size = _REC.unpack_from(raw, pos)
+        if pos + 9 + size > len(raw):
+            break
+        pos += 9 + size
+    return pos
+
+
+def _gather_u64(buf: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """uint64 LE values at byte ``offsets`` of ``buf``."""
+    return buf[offsets[:, None] + np.arange(8)].view("<u8")[:, 0]
+
+
+def _gather_u16(buf: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """uint16 LE values at byte ``offsets`` of ``buf``."""
+    return buf[offsets[:, None] + np.arange(2)].view("<u2")[:, 0]
+
+
+def _collect(scan: _Scan, data: bytes, messages: Mapping[int, Sequence[int] | np.ndarray]) -> None:
+    """Gather the Message records at the given offsets of ``data``, per channel, as row blocks."""
+    if not messages:
+        return
+    buf = np.frombuffer(data, np.uint8)
+    for channel_id, record_list in messages.items():
+        if not scan.wants(channel_id) or not len(record_list):
+            continue
+        records = np.asarray(record_list, np.int64)
+        sizes = _gather_u64(buf, records + 1).astype(np.int64)
+        if bool(np.any(sizes < _MESSAGE_HEAD)):
+            raise _CorruptError(f"Message record shorter than {_MESSAGE_HEAD} bytes on channel {channel_id}")
+        times = _gather_u64(buf, records + 9 + 2 + 4).astype(np.int64)
+        starts = records + 9 + _MESSAGE_HEAD
+        lengths = sizes - _MESSAGE_HEAD
+        batch = max(1, _GATHER_ELEMENTS // max(1, int(lengths.max())))
+        for first in range(0, records.size, batch):
+            part = slice(first, first + batch)
+            scan.blocks[channel_id].append((_rows(data, buf, starts[part], lengths[part]), times[part]))
+
+
+def _rows(data: bytes, buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray | list[bytes]:
+    """Message payloads: an ``(n, L)`` uint8 matrix if all have length L, else a list of bytes."""
+    if not bool(np.all(lengths == lengths[0])):
+        return [data[s : s + n] for s, n in zip(starts.tolist(), lengths.tolist(), strict=True)]
+    length = int(lengths[0])
+    steps = np.diff(starts)
+    if steps.size and bool(np.all(steps == steps[0])) and steps[0] >= length:
+        # equally spaced records (the usual case: one message per topic per step): strided copy
+        view = np.lib.stride_tricks.as_strided(
+            buf[int(starts[0]) :], shape=(starts.size, length), strides=(int(steps[0]), 1), writeable=False
+        )
+        return view.copy()
+    return buf[starts[:, None] + np.arange(length)]
+
+
+# --------------------------------------------------------------------------------------------------
+# decoding
+# --------------------------------------------------------------------------------------------------
+
+_ARRAY_DECODERS: dict[str, Callable[..., cdr.DecodedArrays]] = {
+    cdr.JOINT_STATE: cdr.decode_joint_state_positions,
+    cdr.ACCEL_STAMPED: cdr.decode_accel_stamped,
+    cdr.VECTOR3_STAMPED: cdr.decode_vector3_stamped,
+    cdr.WRENCH_STAMPED: cdr.decode_wrench_stamped,
+    cdr.CLOCK: cdr.decode_clock,
+}
+
+
+def _decode_topic(bag_dir: Path, raw_topic: _RawTopic, typestore: Typestore) -> TopicData | None:
+    """Decode one topic; None if its type is unknown to the typestore."""
+    raw, times = raw_topic.messages()
+    name, msgtype = raw_topic.topic, raw_topic.msgtype
+    try:
+        decoder = _ARRAY_DECODERS.get(msgtype)
+        if decoder is not None:
+            stamps, names, values = decoder(raw, typestore=typestore)
+            return TopicData(name, msgtype, stamps, names, values, times)
+        buffers = [bytes(item) for item in raw]
+        if msgtype == cdr.DIAGNOSTIC_ARRAY:
+            records = cdr.decode_diagnostic_arrays(buffers, typestore=typestore)
+            stamps = np.array([r.stamp_ns for r in records], np.int64)
+            return TopicData(name, msgtype, stamps, (), np.zeros((len(records), 0)), times, tuple(records))
+        if msgtype not in typestore.fielddefs:
+            return None
+        msgs = tuple(typestore.deserialize_cdr(item, msgtype) for item in buffers)
+        stamps = _header_stamps(msgs, times)
+        return TopicData(name, msgtype, stamps, (), np.zeros((len(msgs), 0)), times, msgs)
+    except (ValueError, struct.error, IndexError) as err:
+        raise BagError(f"{bag_dir}: topic {name} ({msgtype}): cannot decode messages ({err})") from None
+
+
+def _header_stamps(msgs: Sequence[Any], times: np.ndarray) -> np.ndarray:
+    """Header stamps of messages that have a ``header``; the log times otherwise."""
+    if msgs and all(hasattr(m, "header") for m in msgs):
+        return np.array(
+            [int(m.header.stamp.sec) * cdr.NS_PER_S + int(m.header.stamp.nanosec) for m in msgs], np.int64
+        )
+    return times.copy()

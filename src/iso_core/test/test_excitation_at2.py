@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from iso_core.excitation import ExcitationError, Record, read_at2
 from iso_core.units import G
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from iso_core.excitation import ExcitationError, blwn, modified_blwn, ramp_window
 from scipy import signal
+
+from iso_core.excitation import ExcitationError, blwn, modified_blwn, ramp_window
 
 DT = 0.001
 FS = 1.0 / DT

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from iso_core.excitation import (
     RECORDS,
     ExcitationError,

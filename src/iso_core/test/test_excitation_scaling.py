@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import signal
+
 from iso_core.excitation import (
     LOOP_DT,
     ExcitationError,
@@ -14,7 +16,6 @@ from iso_core.excitation import (
     scale_to_pga,
 )
 from iso_core.units import G
-from scipy import signal
 
 
 def test_scale_to_pga_is_exact_and_linear() -> None:

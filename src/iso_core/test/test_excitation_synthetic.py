@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import signal
+
 from iso_core.excitation import (
     Envelope,
     ExcitationError,
@@ -12,7 +14,6 @@ from iso_core.excitation import (
     kanai_tajimi_psd,
 )
 from iso_core.units import G
-from scipy import signal
 
 
 def test_psd_closed_form_values() -> None:

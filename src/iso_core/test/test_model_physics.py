@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import sys
 from dataclasses import replace
@@ -74,7 +75,8 @@ def test_bearing_softens_in_the_cone() -> None:
     large = -f(np.array([0.0, 0.05, 0.0]), np.zeros(3))[1] / 0.05
     assert large < 0.2 * small
     cone = -f(np.array([0.0, 0.05, 0.0]), np.zeros(3))[1]
-    assert cone == pytest.approx(W * np.sin(np.arctan(0.1)) * np.cos(np.arctan(0.1)) / (1 + np.sin(np.arctan(0.1)) ** 2))
+    theta_c = np.arctan(0.1)
+    assert cone == pytest.approx(W * np.sin(theta_c) * np.cos(theta_c) / (1 + np.sin(theta_c) ** 2))
 
 
 def test_small_amplitude_nonlinear_equals_linear() -> None:
@@ -160,7 +162,7 @@ def test_poles_cross_into_rhp_as_kp_grows() -> None:
         return float(np.linalg.eigvals(assemble(replace(sp, actuators=acts), "zeroed", "y").ss.A).real.max())
     values = [max_real(k) for k in (0.5, 1.0, 2.0, 4.0)]
     assert values[0] < 0 and values[-1] > 0
-    assert all(a < b for a, b in zip(values, values[1:], strict=False))
+    assert all(a < b for a, b in itertools.pairwise(values))
 
 
 @pytest.mark.parametrize("order", [1, 2, 3])

@@ -7,6 +7,11 @@ import math
 import control
 import numpy as np
 import pytest
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+from scipy.signal.windows import tukey
+
+from iso_core import units
 from iso_core.model.table import (
     TableAxisParams,
     TableParams,
@@ -16,11 +21,6 @@ from iso_core.model.table import (
     linear_model,
     stroke_usage,
 )
-from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
-from scipy.signal.windows import tukey
-
-from iso_core import units
 
 DT = 5e-4
 P = TableParams.default()

@@ -62,13 +62,16 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                "within_10_percent": result.within_10_percent}
     if fit is not None:
         figures["fitted_parameters"] = fit
-    lines = [f"{'mode':>4} {'passive':>9} {'eig':>7} {'T7.2':>6} {'err':>7}   {'zeroed':>8} {'eig':>7} {'T7.2':>6} {'err':>7}"]
+    head = f"{'eig':>7} {'T7.2':>6} {'err':>7}"
+    lines = [f"{'mode':>4} {'passive':>9} {head}   {'zeroed':>8} {head}"]
+
+    def cell(c: str, i: int) -> str:
+        f = result.peak_hz[c][i] if i < len(result.peak_hz[c]) else float("nan")
+        e = errors[c][i] if i < len(errors[c]) else float("nan")
+        return f"{f:9.2f} {result.eig_hz[c][i]:7.2f} {TABLE_7_2[c][i]:6.1f} {100 * e:+6.1f}%"
+
     for i in range(3):
-        def cell(c: str) -> str:
-            f = result.peak_hz[c][i] if i < len(result.peak_hz[c]) else float("nan")
-            e = errors[c][i] if i < len(errors[c]) else float("nan")
-            return f"{f:9.2f} {result.eig_hz[c][i]:7.2f} {TABLE_7_2[c][i]:6.1f} {100 * e:+6.1f}%"
-        lines.append(f"{i + 1:>4} {cell('passive')}   {cell('zeroed')}")
+        lines.append(f"{i + 1:>4} {cell('passive', i)}   {cell('zeroed', i)}")
     lines.append("within 10 % of Table 7.2: " + ("yes" if result.within_10_percent else "NO"))
     if fit is not None:
         lines.append("linear least-squares fit of the calibrated parameters: " + json.dumps(fit))

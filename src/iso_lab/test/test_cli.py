@@ -24,7 +24,8 @@ def test_every_subcommand_has_help_with_example(sub: str, capsys: pytest.Capture
 
 def _broken_at2(tmp_path: Path, kind: str) -> Path:
     path = tmp_path / f"{kind}.AT2"
-    header = "PEER NGA STRONG MOTION DATABASE RECORD\nTest, 1/1/2000, Station, 000\nACCELERATION TIME SERIES IN UNITS OF G\n"
+    header = ("PEER NGA STRONG MOTION DATABASE RECORD\nTest, 1/1/2000, Station, 000\n"
+              "ACCELERATION TIME SERIES IN UNITS OF G\n")
     if kind == "header":
         path.write_text(header + "garbage line without the counts\n0.1 0.2 0.3\n")
     else:

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from iso_core import units
 
-__all__ = ["BearingForces", "BearingParams", "bearing_forces", "linear_bearing_stiffness"]
+__all__ = ["BearingForces", "BearingParams", "linear_bearing_stiffness"]
 
 Array = NDArray[np.float64]
 

@@ -33,8 +33,6 @@ from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, Literal
 
-import numpy as np
-
 from iso_core.sim import cdr
 from iso_core.topics import topic
 
@@ -86,7 +84,7 @@ def reliable_qos() -> Qos:
     )
 
 
-def _log_time(stamp_ns: int) -> int:
+def _log_time(stamp_ns: cdr.Stamp) -> int:
     """Check a stamp usable as MCAP log time (uint64) and return it as a Python int."""
     value = int(stamp_ns)
     if value < 0:
@@ -229,7 +227,7 @@ class BagWriter:
 
     def add_joint_state(
         self, topic_name: str, names: Sequence[str], *, frame_id: str = ""
-    ) -> Callable[[int, np.ndarray | Sequence[float]], None]:
+    ) -> Callable[[cdr.Stamp, cdr.Values], None]:
         """Register a ``sensor_msgs/JointState`` topic; return ``write(stamp_ns, values)``.
 
         ``values`` (length ``len(names)``) goes into ``position``; velocity and effort stay empty.
@@ -238,19 +236,19 @@ class BagWriter:
         encode = cdr.JointStateEncoder(names, frame_id)
         write = self._require_open().write
 
-        def write_joint_state(stamp_ns: int, values: np.ndarray | Sequence[float]) -> None:
+        def write_joint_state(stamp_ns: cdr.Stamp, values: cdr.Values) -> None:
             data = encode(stamp_ns, values)
             write(connection, _log_time(stamp_ns), data)
 
         return write_joint_state
 
-    def add_clock(self, topic_name: str = "/clock") -> Callable[[int], None]:
+    def add_clock(self, topic_name: str = "/clock") -> Callable[[cdr.Stamp], None]:
         """Register a ``rosgraph_msgs/Clock`` topic; return ``write(stamp_ns)``."""
         connection = self._connect(topic_name, cdr.CLOCK)
         write = self._require_open().write
         encode = cdr.encode_clock
 
-        def write_clock(stamp_ns: int) -> None:
+        def write_clock(stamp_ns: cdr.Stamp) -> None:
             data = encode(stamp_ns)
             write(connection, _log_time(stamp_ns), data)
 
@@ -258,25 +256,25 @@ class BagWriter:
 
     def add_accel(
         self, topic_name: str, frame_id: str = ""
-    ) -> Callable[[int, Sequence[float], Sequence[float]], None]:
+    ) -> Callable[[cdr.Stamp, cdr.Values, cdr.Values], None]:
         """Register a ``geometry_msgs/AccelStamped`` topic; return ``write(stamp_ns, linear, angular)``."""
         connection = self._connect(topic_name, cdr.ACCEL_STAMPED)
         encode = cdr.AccelStampedEncoder(frame_id)
         write = self._require_open().write
 
-        def write_accel(stamp_ns: int, linear: Sequence[float], angular: Sequence[float]) -> None:
+        def write_accel(stamp_ns: cdr.Stamp, linear: cdr.Values, angular: cdr.Values) -> None:
             data = encode(stamp_ns, linear, angular)
             write(connection, _log_time(stamp_ns), data)
 
         return write_accel
 
-    def add_vector3(self, topic_name: str, frame_id: str = "") -> Callable[[int, Sequence[float]], None]:
+    def add_vector3(self, topic_name: str, frame_id: str = "") -> Callable[[cdr.Stamp, cdr.Values], None]:
         """Register a ``geometry_msgs/Vector3Stamped`` topic; return ``write(stamp_ns, xyz)``."""
         connection = self._connect(topic_name, cdr.VECTOR3_STAMPED)
         encode = cdr.Vector3StampedEncoder(frame_id)
         write = self._require_open().write
 
-        def write_vector3(stamp_ns: int, xyz: Sequence[float]) -> None:
+        def write_vector3(stamp_ns: cdr.Stamp, xyz: cdr.Values) -> None:
             data = encode(stamp_ns, xyz)
             write(connection, _log_time(stamp_ns), data)
 
@@ -284,13 +282,13 @@ class BagWriter:
 
     def add_wrench(
         self, topic_name: str, frame_id: str = ""
-    ) -> Callable[[int, Sequence[float], Sequence[float]], None]:
+    ) -> Callable[[cdr.Stamp, cdr.Values, cdr.Values], None]:
         """Register a ``geometry_msgs/WrenchStamped`` topic; return ``write(stamp_ns, force, torque)``."""
         connection = self._connect(topic_name, cdr.WRENCH_STAMPED)
         encode = cdr.WrenchStampedEncoder(frame_id)
         write = self._require_open().write
 
-        def write_wrench(stamp_ns: int, force: Sequence[float], torque: Sequence[float]) -> None:
+        def write_wrench(stamp_ns: cdr.Stamp, force: cdr.Values, torque: cdr.Values) -> None:
             data = encode(stamp_ns, force, torque)
             write(connection, _log_time(stamp_ns), data)
 
@@ -298,7 +296,7 @@ class BagWriter:
 
     def write_diagnostics(
         self,
-        stamp_ns: int,
+        stamp_ns: cdr.Stamp,
         statuses: Sequence[cdr.DiagnosticStatus | Mapping[str, Any]],
         *,
         frame_id: str = "",
@@ -332,7 +330,7 @@ def _checksummed_chunks(writer: Writer, compression: Compression) -> None:
     usable = getattr(storage, "compression", None) == "zstd" and callable(getattr(storage, "compressor", None))
     if compression == "zstd":
         if usable:
-            options = {zstd.CompressionParameter.checksum_flag: 1}
+            options: dict[int, int] = {zstd.CompressionParameter.checksum_flag: 1}
             storage.compressor = functools.partial(zstd.compress, options=options)
         return
     if not usable:

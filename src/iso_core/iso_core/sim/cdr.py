@@ -39,6 +39,8 @@ __all__ = [
     "DiagnosticStatus",
     "JointStateEncoder",
     "RawMessages",
+    "Stamp",
+    "Values",
     "Vector3StampedEncoder",
     "WrenchStampedEncoder",
     "decode_accel_stamped",
@@ -73,15 +75,17 @@ CLOCK_NAMES: tuple[str, ...] = ("clock",)
 
 RawMessages = Sequence[bytes] | Sequence[memoryview] | np.ndarray
 """Serialized messages: a sequence of CDR buffers, or an ``(n, L)`` uint8 matrix of equal-length ones."""
+Stamp = int | np.integer[Any]
+"""A time in ns (Python or numpy integer)."""
+Values = Sequence[float] | np.ndarray
+"""Float values (list, tuple or 1-D array)."""
 
 _STAMP = struct.Struct("<iI")
 _U32 = struct.Struct("<I")
-_D3 = struct.Struct("<3d")
-_D6 = struct.Struct("<6d")
 _STAMP_RANGE = (-(2**31) * NS_PER_S, 2**31 * NS_PER_S)
 
 
-def split_stamp(stamp_ns: int) -> tuple[int, int]:
+def split_stamp(stamp_ns: Stamp) -> tuple[int, int]:
     """Split a time in ns into ``(sec, nanosec)`` of ``builtin_interfaces/Time`` (nanosec in [0, 1e9))."""
     stamp_ns = int(stamp_ns)
     if not _STAMP_RANGE[0] <= stamp_ns < _STAMP_RANGE[1]:
@@ -181,7 +185,7 @@ class JointStateEncoder:
         # position block ends 4-aligned, so no padding)
         self._struct = struct.Struct(f"<4siI{len(self._mid)}s{8 * self._n}s8x")
 
-    def __call__(self, stamp_ns: int, position: np.ndarray | Sequence[float]) -> bytes:
+    def __call__(self, stamp_ns: Stamp, position: Values) -> bytes:
         """Return the CDR bytes of the message stamped ``stamp_ns`` carrying ``position``."""
         values = np.asarray(position, dtype="<f8")
         if values.shape != (self._n,):
@@ -203,7 +207,7 @@ class AccelStampedEncoder:
         self._mid = _doubles_block(self.frame_id)
         self._struct = struct.Struct(f"<4siI{len(self._mid)}s6d")
 
-    def __call__(self, stamp_ns: int, linear: Sequence[float], angular: Sequence[float]) -> bytes:
+    def __call__(self, stamp_ns: Stamp, linear: Values, angular: Values) -> bytes:
         """Return the CDR bytes; ``linear`` and ``angular`` are xyz triples."""
         sec, nanosec = split_stamp(stamp_ns)
         lx, ly, lz = _triple(linear, "linear")
@@ -222,7 +226,7 @@ class Vector3StampedEncoder:
         self._mid = _doubles_block(self.frame_id)
         self._struct = struct.Struct(f"<4siI{len(self._mid)}s3d")
 
-    def __call__(self, stamp_ns: int, xyz: Sequence[float]) -> bytes:
+    def __call__(self, stamp_ns: Stamp, xyz: Values) -> bytes:
         """Return the CDR bytes of the vector ``xyz``."""
         sec, nanosec = split_stamp(stamp_ns)
         x, y, z = _triple(xyz, "vector")
@@ -240,7 +244,7 @@ class WrenchStampedEncoder:
         self._mid = _doubles_block(self.frame_id)
         self._struct = struct.Struct(f"<4siI{len(self._mid)}s6d")
 
-    def __call__(self, stamp_ns: int, force: Sequence[float], torque: Sequence[float]) -> bytes:
+    def __call__(self, stamp_ns: Stamp, force: Values, torque: Values) -> bytes:
         """Return the CDR bytes; ``force`` and ``torque`` are xyz triples."""
         sec, nanosec = split_stamp(stamp_ns)
         fx, fy, fz = _triple(force, "force")
@@ -248,34 +252,30 @@ class WrenchStampedEncoder:
         return self._struct.pack(ENCAPSULATION_LE, sec, nanosec, self._mid, fx, fy, fz, tx, ty, tz)
 
 
-def _triple(values: Sequence[float], what: str) -> Sequence[float]:
+def _triple(values: Values, what: str) -> Values:
     """Check that ``values`` has three entries (cheap: no copy)."""
     if len(values) != 3:
         raise ValueError(f"{what} must have 3 components (x, y, z), got {len(values)}")
     return values
 
 
-def encode_clock(stamp_ns: int) -> bytes:
+def encode_clock(stamp_ns: Stamp) -> bytes:
     """CDR bytes of ``rosgraph_msgs/Clock`` with ``clock = stamp_ns``."""
     sec, nanosec = split_stamp(stamp_ns)
     return ENCAPSULATION_LE + _STAMP.pack(sec, nanosec)
 
 
-def encode_accel_stamped(
-    stamp_ns: int, frame_id: str, linear_xyz: Sequence[float], angular_xyz: Sequence[float]
-) -> bytes:
+def encode_accel_stamped(stamp_ns: Stamp, frame_id: str, linear_xyz: Values, angular_xyz: Values) -> bytes:
     """CDR bytes of ``geometry_msgs/AccelStamped`` (use :class:`AccelStampedEncoder` in loops)."""
     return AccelStampedEncoder(frame_id)(stamp_ns, linear_xyz, angular_xyz)
 
 
-def encode_vector3_stamped(stamp_ns: int, frame_id: str, xyz: Sequence[float]) -> bytes:
+def encode_vector3_stamped(stamp_ns: Stamp, frame_id: str, xyz: Values) -> bytes:
     """CDR bytes of ``geometry_msgs/Vector3Stamped`` (use :class:`Vector3StampedEncoder` in loops)."""
     return Vector3StampedEncoder(frame_id)(stamp_ns, xyz)
 
 
-def encode_wrench_stamped(
-    stamp_ns: int, frame_id: str, force_xyz: Sequence[float], torque_xyz: Sequence[float]
-) -> bytes:
+def encode_wrench_stamped(stamp_ns: Stamp, frame_id: str, force_xyz: Values, torque_xyz: Values) -> bytes:
     """CDR bytes of ``geometry_msgs/WrenchStamped`` (use :class:`WrenchStampedEncoder` in loops)."""
     return WrenchStampedEncoder(frame_id)(stamp_ns, force_xyz, torque_xyz)
 
@@ -331,7 +331,7 @@ def _jazzy_typestore() -> Typestore:
 
 
 def encode_diagnostic_array(
-    stamp_ns: int,
+    stamp_ns: Stamp,
     statuses: Sequence[DiagnosticStatus | Mapping[str, Any]],
     *,
     frame_id: str = "",

@@ -26,7 +26,7 @@ from iso_core.sim.bag_writer import BagWriter
 from iso_core.sim.plant_step import PlantStepper
 from iso_core.sim.rundir import prepare_run_dir, write_run_json
 from iso_core.sim.table_step import TABLE_SENSOR_CHANNELS, TableStep
-from iso_core.units import G, IN
+from iso_core.units import IN, G
 
 __all__ = ["ArraySink", "ExperimentSpec", "PreparedExperiment", "RunResult", "prepare", "run_experiment", "simulate"]
 

@@ -6,7 +6,7 @@ unit by the constant to get SI, divide to go back.
 
 from __future__ import annotations
 
-__all__ = ["G", "IN", "IN2", "IN3", "KSI", "LB", "LB_MASS", "MA", "PSI", "GPM"]
+__all__ = ["GPM", "IN", "IN2", "IN3", "KSI", "LB", "LB_MASS", "MA", "PSI", "G"]
 
 G: float = 9.80665
 """Standard gravity [m/s^2]; record accelerations in g times G give m/s^2."""

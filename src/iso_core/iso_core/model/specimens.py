@@ -17,7 +17,7 @@ from iso_core.model.bearings import BearingParams
 from iso_core.model.building import BuildingParams, StoryParams
 from iso_core.model.plant import SpecimenParams
 
-__all__ = ["SPECIMENS", "CALIBRATED", "six_story", "specimen", "two_story"]
+__all__ = ["CALIBRATED", "SPECIMENS", "six_story", "specimen", "two_story"]
 
 _STORIES = (
     StoryParams.from_inches(10.25, 0.55, 0.3125),

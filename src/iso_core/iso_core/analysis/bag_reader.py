@@ -18,6 +18,7 @@ DataEnd 0x0F closes the data section, the summary and a 37-byte Footer 0x02 plus
 
 from __future__ import annotations
 
+import sqlite3
 import struct
 import sys
 import zlib
@@ -196,9 +197,7 @@ def read_bag(
                 f"{bag_dir}: missing topics {', '.join(missing)}; "
                 f"it has {', '.join(source.topics) or 'no topics'}"
             )
-    from rosbags.typesys import Stores, get_typestore
-
-    typestore = get_typestore(Stores.ROS2_JAZZY)
+    typestore = _typestore()
     result: dict[str, TopicData] = {}
     skipped: list[str] = []
     for name, raw in source.topics.items():
@@ -217,34 +216,39 @@ def read_bag(
 # --------------------------------------------------------------------------------------------------
 
 
+_Piece = cdr.DecodedArrays | np.ndarray | list[bytes]
+"""Messages of one topic from one chunk: decoded (array types) or serialized (rows or buffers)."""
+
+
 @dataclass
 class _RawTopic:
-    """Serialized messages of one topic: blocks of equal-length rows or lists of buffers."""
+    """The messages of one topic, as pieces in file order with their log times."""
 
     topic: str
     msgtype: str
-    blocks: list[np.ndarray | list[bytes]] = field(default_factory=list)
+    pieces: list[_Piece] = field(default_factory=list)
     log_times: list[np.ndarray] = field(default_factory=list)
 
     @property
     def count(self) -> int:
-        return sum(len(block) for block in self.blocks)
+        """Number of messages collected."""
+        return sum(len(times) for times in self.log_times)
 
-    def messages(self) -> tuple[cdr.RawMessages, np.ndarray]:
-        """All messages in log-time order (an ``(n, L)`` matrix when all have one length) and times."""
-        times = np.concatenate(self.log_times) if self.log_times else np.zeros(0, np.int64)
-        widths = {block.shape[1] for block in self.blocks if isinstance(block, np.ndarray)}
-        raw: cdr.RawMessages
-        if all(isinstance(block, np.ndarray) for block in self.blocks) and len(widths) <= 1:
-            arrays = [block for block in self.blocks if isinstance(block, np.ndarray)]
-            raw = np.concatenate(arrays) if arrays else np.zeros((0, 0), np.uint8)
-        else:
-            raw = [item.tobytes() if isinstance(item, np.ndarray) else item for b in self.blocks for item in b]
-        if times.size > 1 and bool(np.any(np.diff(times) < 0)):
-            order = np.argsort(times, kind="stable")
-            times = times[order]
-            raw = raw[order] if isinstance(raw, np.ndarray) else [raw[i] for i in order]
-        return raw, times
+    def times(self) -> np.ndarray:
+        """All log times [ns] in collection order."""
+        return np.concatenate(self.log_times) if self.log_times else np.zeros(0, np.int64)
+
+    def buffers(self) -> list[bytes]:
+        """All serialized messages in collection order (non-array types)."""
+        out: list[bytes] = []
+        for piece in self.pieces:
+            if isinstance(piece, cdr.DecodedArrays):
+                raise TypeError("decoded piece where serialized messages were expected")
+            if isinstance(piece, np.ndarray):
+                out.extend(row.tobytes() for row in piece)
+            else:
+                out.extend(piece)
+        return out
 
 
 @dataclass
@@ -277,14 +281,7 @@ def _load(bag_dir: Path, wanted: Sequence[str] | None, allow_truncated: bool) ->
     for file in files:
         if not file.is_file():
             raise BagError(f"{file}: listed in {meta_path.name} but missing")
-    counts = {
-        str(item["topic_metadata"]["name"]): int(item.get("message_count", 0))
-        for item in info.get("topics_with_message_count") or []
-    }
-    types = {
-        str(item["topic_metadata"]["name"]): str(item["topic_metadata"]["type"])
-        for item in info.get("topics_with_message_count") or []
-    }
+    counts, types = _topic_table(info, meta_path)
     source = _scan_files(files, wanted, types, allow_truncated=allow_truncated)
     mismatch = [
         f"{name} {source.topics[name].count if name in source.topics else 0}/{count}"
@@ -317,6 +314,20 @@ def _read_metadata(meta_path: Path) -> dict[str, Any]:
     return info
 
 
+def _topic_table(info: dict[str, Any], meta_path: Path) -> tuple[dict[str, int], dict[str, str]]:
+    """Message count and type per topic from ``topics_with_message_count``."""
+    counts: dict[str, int] = {}
+    types: dict[str, str] = {}
+    try:
+        for item in info.get("topics_with_message_count") or []:
+            name = str(item["topic_metadata"]["name"])
+            types[name] = str(item["topic_metadata"]["type"])
+            counts[name] = int(item.get("message_count", 0))
+    except (KeyError, TypeError, ValueError, AttributeError):
+        raise BagError(f"{meta_path}: malformed topics_with_message_count") from None
+    return counts, types
+
+
 def _load_with_rosbags(bag_dir: Path, wanted: Sequence[str] | None) -> _Source:
     """Collect raw messages through rosbags' generic reader (sqlite3, file/message compression)."""
     from rosbags.rosbag2 import Reader, ReaderError
@@ -332,10 +343,10 @@ def _load_with_rosbags(bag_dir: Path, wanted: Sequence[str] | None) -> _Source:
                 raw_list, times = lists[conn.topic]
                 raw_list.append(bytes(data))
                 times.append(timestamp)
-    except ReaderError as err:
+    except (ReaderError, sqlite3.Error) as err:
         raise BagError(f"{bag_dir}: truncated or corrupt bag: {err}") from None
     for name, (raw_list, times) in lists.items():
-        topics[name].blocks.append(raw_list)
+        topics[name].pieces.append(raw_list)
         topics[name].log_times.append(np.asarray(times, np.int64))
     return _Source(topics)
 
@@ -370,17 +381,33 @@ class _CorruptError(Exception):
 
 @dataclass
 class _Scan:
-    """State of one MCAP file scan."""
+    """State of one MCAP file scan; array-type messages are decoded chunk by chunk as collected."""
 
     path: Path
     wanted: Sequence[str] | None
     types: dict[str, str]
+    typestore: Typestore
     schemas: dict[int, str] = field(default_factory=dict)
     channels: dict[int, tuple[str, int]] = field(default_factory=dict)
-    blocks: dict[int, list[tuple[np.ndarray | list[bytes], np.ndarray]]] = field(
-        default_factory=lambda: defaultdict(list)
-    )
+    blocks: dict[int, list[tuple[_Piece, np.ndarray]]] = field(default_factory=lambda: defaultdict(list))
     compressions: set[str] = field(default_factory=set)
+
+    def msgtype(self, channel_id: int) -> str:
+        """Message type of a known channel (schema name, else the type in metadata.yaml)."""
+        name, schema_id = self.channels[channel_id]
+        return self.schemas.get(schema_id) or self.types.get(name, "")
+
+    def piece(self, channel_id: int, raw: np.ndarray | list[bytes]) -> _Piece:
+        """Decode a block of messages of ``channel_id`` if its type is an array type."""
+        msgtype = self.msgtype(channel_id)
+        decoder = _ARRAY_DECODERS.get(msgtype)
+        if decoder is None:
+            return raw
+        try:
+            return decoder(raw, typestore=self.typestore)
+        except ValueError as err:
+            name = self.channels[channel_id][0]
+            raise BagError(f"{self.path}: topic {name} ({msgtype}): cannot decode messages ({err})") from None
 
     def wants(self, channel_id: int) -> bool:
         """True if messages of ``channel_id`` are to be read (its Channel record must come first)."""
@@ -418,8 +445,9 @@ def _scan_files(
     """Scan MCAP files in order and merge their topics; stop at the first damaged file."""
     topics: dict[str, _RawTopic] = {}
     problems: list[str] = []
+    typestore = _typestore()
     for file in files:
-        scan = _Scan(file, wanted, types)
+        scan = _Scan(file, wanted, types, typestore)
         problem = _scan_mcap(scan)
         if problem and not allow_truncated:
             raise BagError(
@@ -436,19 +464,19 @@ def _scan_files(
 def _merge(scan: _Scan, topics: dict[str, _RawTopic]) -> None:
     """Move the scanned channels of one file into per-topic collections."""
     for channel_id, blocks in scan.blocks.items():
-        name, schema_id = scan.channels[channel_id]
+        name = scan.channels[channel_id][0]
         if scan.wanted is not None and name not in scan.wanted:
             continue
-        msgtype = scan.schemas.get(schema_id) or scan.types.get(name, "")
+        msgtype = scan.msgtype(channel_id)
         raw = topics.setdefault(name, _RawTopic(name, msgtype))
         if raw.msgtype != msgtype:
             raise BagError(f"{scan.path}: topic {name} has two types, {raw.msgtype} and {msgtype}")
-        for block, times in blocks:
-            raw.blocks.append(block)
+        for piece, times in blocks:
+            raw.pieces.append(piece)
             raw.log_times.append(times)
-    for channel_id, (name, schema_id) in scan.channels.items():
+    for channel_id, (name, _schema_id) in scan.channels.items():
         if (scan.wanted is None or name in scan.wanted) and channel_id not in scan.blocks:
-            topics.setdefault(name, _RawTopic(name, scan.schemas.get(schema_id) or scan.types.get(name, "")))
+            topics.setdefault(name, _RawTopic(name, scan.msgtype(channel_id)))
 
 
 def _scan_mcap(scan: _Scan) -> str:
@@ -757,22 +785,35 @@ def _collect(scan: _Scan, data: bytes, messages: Mapping[int, Sequence[int] | np
         batch = max(1, _GATHER_ELEMENTS // max(1, int(lengths.max())))
         for first in range(0, records.size, batch):
             part = slice(first, first + batch)
-            scan.blocks[channel_id].append((_rows(data, buf, starts[part], lengths[part]), times[part]))
+            rows = _rows(data, buf, starts[part], lengths[part])
+            scan.blocks[channel_id].append((scan.piece(channel_id, rows), times[part]))
 
 
 def _rows(data: bytes, buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray | list[bytes]:
-    """Message payloads: an ``(n, L)`` uint8 matrix if all have length L, else a list of bytes."""
+    """Message payloads: an ``(n, L)`` uint8 matrix if all have length L, else a list of bytes.
+
+    Records of one topic are mostly equally spaced (one message per topic per step), so the
+    matrix is copied as a few strided runs; irregular layouts use a fancy-index gather.
+    """
     if not bool(np.all(lengths == lengths[0])):
         return [data[s : s + n] for s, n in zip(starts.tolist(), lengths.tolist(), strict=True)]
-    length = int(lengths[0])
+    length, count = int(lengths[0]), starts.size
     steps = np.diff(starts)
-    if steps.size and bool(np.all(steps == steps[0])) and steps[0] >= length:
-        # equally spaced records (the usual case: one message per topic per step): strided copy
-        view = np.lib.stride_tricks.as_strided(
-            buf[int(starts[0]) :], shape=(starts.size, length), strides=(int(steps[0]), 1), writeable=False
+    # run k covers records firsts[k] .. firsts[k + 1] - 1, equally spaced by steps[firsts[k]]
+    firsts = np.concatenate(([0], np.flatnonzero(steps[1:] != steps[:-1]) + 1, [count]))
+    if firsts.size > _MAX_RUNS:
+        return buf[starts[:, None] + np.arange(length)]
+    out = np.empty((count, length), np.uint8)
+    for first, stop in zip(firsts[:-1].tolist(), firsts[1:].tolist(), strict=True):
+        stride = int(steps[first]) if first < count - 1 else length
+        out[first:stop] = np.lib.stride_tricks.as_strided(
+            buf[int(starts[first]) :], shape=(stop - first, length), strides=(stride, 1), writeable=False
         )
-        return view.copy()
-    return buf[starts[:, None] + np.arange(length)]
+    return out
+
+
+_MAX_RUNS = 64
+"""More strided runs than this in one block: gather with a fancy index instead."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -788,16 +829,32 @@ _ARRAY_DECODERS: dict[str, Callable[..., cdr.DecodedArrays]] = {
 }
 
 
+def _typestore() -> Typestore:
+    """The rosbags ROS 2 Jazzy typestore (cached by rosbags)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
 def _decode_topic(bag_dir: Path, raw_topic: _RawTopic, typestore: Typestore) -> TopicData | None:
-    """Decode one topic; None if its type is unknown to the typestore."""
-    raw, times = raw_topic.messages()
+    """Assemble one topic; None if its type is neither an array type nor known to the typestore."""
     name, msgtype = raw_topic.topic, raw_topic.msgtype
+    times = raw_topic.times()
+    order = np.argsort(times, kind="stable") if bool(np.any(np.diff(times) < 0)) else None
+    decoder = _ARRAY_DECODERS.get(msgtype)
     try:
-        decoder = _ARRAY_DECODERS.get(msgtype)
         if decoder is not None:
-            stamps, names, values = decoder(raw, typestore=typestore)
+            pieces = [
+                p if isinstance(p, cdr.DecodedArrays) else decoder(p, typestore=typestore)
+                for p in raw_topic.pieces
+            ] or [decoder([], typestore=typestore)]
+            stamps, names, values = _concatenate(pieces)
+            if order is not None:
+                stamps, values, times = stamps[order], values[order], times[order]
             return TopicData(name, msgtype, stamps, names, values, times)
-        buffers = [bytes(item) for item in raw]
+        buffers = raw_topic.buffers()
+        if order is not None:
+            buffers, times = [buffers[i] for i in order], times[order]
         if msgtype == cdr.DIAGNOSTIC_ARRAY:
             records = cdr.decode_diagnostic_arrays(buffers, typestore=typestore)
             stamps = np.array([r.stamp_ns for r in records], np.int64)
@@ -805,10 +862,24 @@ def _decode_topic(bag_dir: Path, raw_topic: _RawTopic, typestore: Typestore) -> 
         if msgtype not in typestore.fielddefs:
             return None
         msgs = tuple(typestore.deserialize_cdr(item, msgtype) for item in buffers)
-        stamps = _header_stamps(msgs, times)
-        return TopicData(name, msgtype, stamps, (), np.zeros((len(msgs), 0)), times, msgs)
-    except (ValueError, struct.error, IndexError) as err:
+        return TopicData(name, msgtype, _header_stamps(msgs, times), (), np.zeros((len(msgs), 0)), times, msgs)
+    except Exception as err:  # rosbags raises its own SerdeError for malformed messages
         raise BagError(f"{bag_dir}: topic {name} ({msgtype}): cannot decode messages ({err})") from None
+
+
+def _concatenate(pieces: Sequence[cdr.DecodedArrays]) -> cdr.DecodedArrays:
+    """Join decoded pieces; if channel names differ, columns are their ordered union (NaN-filled)."""
+    names = pieces[0].names
+    stamps = np.concatenate([p.stamps_ns for p in pieces])
+    if all(p.names == names for p in pieces):
+        return cdr.DecodedArrays(stamps, names, np.concatenate([p.values for p in pieces]))
+    column = {n: i for i, n in enumerate(dict.fromkeys(n for p in pieces for n in p.names))}
+    values = np.full((stamps.size, len(column)), np.nan)
+    row = 0
+    for p in pieces:
+        values[row : row + len(p.stamps_ns), [column[n] for n in p.names]] = p.values
+        row += len(p.stamps_ns)
+    return cdr.DecodedArrays(stamps, tuple(column), values)
 
 
 def _header_stamps(msgs: Sequence[Any], times: np.ndarray) -> np.ndarray:

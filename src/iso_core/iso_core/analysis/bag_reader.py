@@ -665,10 +665,10 @@ def _finish_chunk(scan: _Scan, data: bytes, chunk: _PendingChunk) -> None:
         if located is None:
             _walk(scan, raw, 0, len(raw))
             return
-        offsets, gaps = located
+        records, gaps = located
         for gap_start, gap_end in gaps:
             _walk(scan, raw, gap_start, gap_end)
-        _collect(scan, raw, offsets)
+        _collect_located(scan, raw, records)
     except _CorruptError as err:
         scan.undo(mark)
         raise _CorruptError(f"{where}: {err}") from None
@@ -688,10 +688,12 @@ def _message_index(data: bytes, records: Sequence[tuple[int, int]]) -> dict[int,
     return index
 
 
-def _locate_indexed(
-    raw: bytes, index: dict[int, np.ndarray]
-) -> tuple[dict[int, np.ndarray], list[tuple[int, int]]] | None:
-    """Validate the index against the chunk; return (offsets per channel, uncovered byte ranges)."""
+_Located = dict[int, tuple[np.ndarray, np.ndarray]]
+"""Per channel: Message record offsets and record lengths (payload + 22) in one buffer."""
+
+
+def _locate_indexed(raw: bytes, index: dict[int, np.ndarray]) -> tuple[_Located, list[tuple[int, int]]] | None:
+    """Validate the index against the chunk; return (records per channel, uncovered byte ranges)."""
     if not index:
         return None
     size = len(raw)
@@ -710,7 +712,8 @@ def _locate_indexed(
         or bool(np.any(sizes > size))
     ):
         return None
-    ends = starts + 9 + sizes.astype(np.int64)
+    sizes = sizes.astype(np.int64)
+    ends = starts + 9 + sizes
     if int(ends[-1]) > size or bool(np.any(ends[:-1] > starts[1:])):
         return None
     holes = np.flatnonzero(ends[:-1] != starts[1:])
@@ -719,7 +722,11 @@ def _locate_indexed(
         gaps.insert(0, (0, int(starts[0])))
     if ends[-1] < size:
         gaps.append((int(ends[-1]), size))
-    return {k: starts[channels == k] for k in index}, gaps
+    located: _Located = {}
+    for channel_id in index:
+        mine = channels == channel_id
+        located[channel_id] = (starts[mine], sizes[mine])
+    return located, gaps
 
 
 def _partial_chunk(scan: _Scan, data: bytes, body: int, stop: int) -> None:
@@ -767,47 +774,68 @@ def _gather_u16(buf: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return buf[offsets[:, None] + np.arange(2)].view("<u2")[:, 0]
 
 
-def _collect(scan: _Scan, data: bytes, messages: Mapping[int, Sequence[int] | np.ndarray]) -> None:
-    """Gather the Message records at the given offsets of ``data``, per channel, as row blocks."""
+def _collect(scan: _Scan, data: bytes, messages: Mapping[int, Sequence[int]]) -> None:
+    """Gather the Message records starting at the given offsets of ``data`` (walked, not indexed)."""
     if not messages:
         return
     buf = np.frombuffer(data, np.uint8)
-    for channel_id, record_list in messages.items():
-        if not scan.wants(channel_id) or not len(record_list):
+    located: _Located = {}
+    for channel_id, offsets in messages.items():
+        records = np.asarray(offsets, np.int64)
+        located[channel_id] = (records, _gather_u64(buf, records + 1).astype(np.int64))
+    _collect_located(scan, data, located)
+
+
+def _collect_located(scan: _Scan, data: bytes, located: _Located) -> None:
+    """Gather located Message records per channel into decoded (or serialized) blocks.
+
+    A block is at most :data:`_GATHER_ELEMENTS` bytes of records, so memory stays small; blocks
+    of array types are decoded right away (see :meth:`_Scan.piece`).
+    """
+    buf = np.frombuffer(data, np.uint8)
+    for channel_id, (records, sizes) in located.items():
+        if not records.size or not scan.wants(channel_id):
             continue
-        records = np.asarray(record_list, np.int64)
-        sizes = _gather_u64(buf, records + 1).astype(np.int64)
         if bool(np.any(sizes < _MESSAGE_HEAD)):
             raise _CorruptError(f"Message record shorter than {_MESSAGE_HEAD} bytes on channel {channel_id}")
-        times = _gather_u64(buf, records + 9 + 2 + 4).astype(np.int64)
-        starts = records + 9 + _MESSAGE_HEAD
-        lengths = sizes - _MESSAGE_HEAD
-        batch = max(1, _GATHER_ELEMENTS // max(1, int(lengths.max())))
+        batch = max(1, _GATHER_ELEMENTS // (9 + int(sizes.max())))
         for first in range(0, records.size, batch):
             part = slice(first, first + batch)
-            rows = _rows(data, buf, starts[part], lengths[part])
-            scan.blocks[channel_id].append((scan.piece(channel_id, rows), times[part]))
+            raw, times = _payloads(data, buf, records[part], sizes[part])
+            scan.blocks[channel_id].append((scan.piece(channel_id, raw), times))
 
 
-def _rows(data: bytes, buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray | list[bytes]:
-    """Message payloads: an ``(n, L)`` uint8 matrix if all have length L, else a list of bytes.
+def _payloads(
+    data: bytes, buf: np.ndarray, records: np.ndarray, sizes: np.ndarray
+) -> tuple[np.ndarray | list[bytes], np.ndarray]:
+    """Payloads and log times of Message records: an ``(n, L)`` matrix if all have length L."""
+    head = 9 + _MESSAGE_HEAD  # opcode, length, channel id, sequence, log time, publish time
+    if bool(np.all(sizes == sizes[0])):
+        rows = _record_rows(buf, records, 9 + int(sizes[0]))
+        times = np.ascontiguousarray(rows[:, 15:23]).view("<u8")[:, 0].astype(np.int64)
+        return rows[:, head:], times
+    times = _gather_u64(buf, records + 15).astype(np.int64)
+    starts, ends = (records + head).tolist(), (records + 9 + sizes).tolist()
+    return [data[s:e] for s, e in zip(starts, ends, strict=True)], times
+
+
+def _record_rows(buf: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
+    """``(n, width)`` copy of the bytes at ``starts``.
 
     Records of one topic are mostly equally spaced (one message per topic per step), so the
     matrix is copied as a few strided runs; irregular layouts use a fancy-index gather.
     """
-    if not bool(np.all(lengths == lengths[0])):
-        return [data[s : s + n] for s, n in zip(starts.tolist(), lengths.tolist(), strict=True)]
-    length, count = int(lengths[0]), starts.size
+    count = starts.size
     steps = np.diff(starts)
     # run k covers records firsts[k] .. firsts[k + 1] - 1, equally spaced by steps[firsts[k]]
     firsts = np.concatenate(([0], np.flatnonzero(steps[1:] != steps[:-1]) + 1, [count]))
     if firsts.size > _MAX_RUNS:
-        return buf[starts[:, None] + np.arange(length)]
-    out = np.empty((count, length), np.uint8)
+        return buf[starts[:, None] + np.arange(width)]
+    out = np.empty((count, width), np.uint8)
     for first, stop in zip(firsts[:-1].tolist(), firsts[1:].tolist(), strict=True):
-        stride = int(steps[first]) if first < count - 1 else length
+        stride = int(steps[first]) if first < count - 1 else width
         out[first:stop] = np.lib.stride_tricks.as_strided(
-            buf[int(starts[first]) :], shape=(stop - first, length), strides=(stride, 1), writeable=False
+            buf[int(starts[first]) :], shape=(stop - first, width), strides=(stride, 1), writeable=False
         )
     return out
 

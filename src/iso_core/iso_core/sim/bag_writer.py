@@ -156,13 +156,17 @@ class BagWriter:
             writer.set_custom_data(key, value)
         try:
             writer.open()
-        except WriterError as err:
-            raise FileExistsError(f"{self.path}: {err}") from None
-        if self.compression != "none":
-            _checksummed_chunks(writer, self.compression)
+        except WriterError:  # the directory appeared in the meantime
+            raise FileExistsError(f"{self.path} exists already; refusing to overwrite a bag") from None
         self._writer = writer
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._connect(DIAGNOSTICS_TOPIC, cdr.DIAGNOSTIC_ARRAY)
+        try:
+            if self.compression != "none":
+                _checksummed_chunks(writer, self.compression)
+            self._connect(DIAGNOSTICS_TOPIC, cdr.DIAGNOSTIC_ARRAY)
+        except BaseException:
+            self.close()  # leave a valid (empty) bag, not a half-open file
+            raise
 
     def close(self) -> None:
         """Finalise the bag (last chunk, summary, footer, ``metadata.yaml``); idempotent."""

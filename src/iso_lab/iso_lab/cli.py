@@ -210,7 +210,22 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--duration", type=float, default=30.0, help="seconds of El Centro (default 30)")
     d.add_argument("--overwrite", action="store_true")
     d.set_defaults(func=cmd_demo)
+    _add_command_modules(sub, fmt)
     return p
+
+
+def _add_command_modules(sub: Any, fmt: type[argparse.HelpFormatter]) -> None:
+    """Register every module of :mod:`iso_lab.commands` (NAME, HELP, DESCRIPTION, add_arguments, run)."""
+    import importlib
+    import pkgutil
+
+    from iso_lab import commands
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"iso_lab.commands.{info.name}")
+        parser = sub.add_parser(module.NAME, formatter_class=fmt, help=module.HELP,
+                                description=getattr(module, "DESCRIPTION", module.HELP))
+        module.add_arguments(parser)
+        parser.set_defaults(func=module.run)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

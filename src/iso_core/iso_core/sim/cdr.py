@@ -30,9 +30,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ACCEL_NAMES",
+    "ACCEL_STAMPED",
+    "CLOCK",
     "CLOCK_NAMES",
+    "DIAGNOSTIC_ARRAY",
+    "ENCAPSULATION_LE",
+    "JOINT_STATE",
+    "NS_PER_S",
     "VECTOR3_NAMES",
+    "VECTOR3_STAMPED",
     "WRENCH_NAMES",
+    "WRENCH_STAMPED",
     "AccelStampedEncoder",
     "DecodedArrays",
     "DiagnosticArrayRecord",
@@ -55,6 +63,7 @@ __all__ = [
     "encode_vector3_stamped",
     "encode_wrench_stamped",
     "split_stamp",
+    "stack_raw",
 ]
 
 NS_PER_S = 1_000_000_000

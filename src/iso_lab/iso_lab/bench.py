@@ -55,7 +55,20 @@ def run_benchmarks(*, quick: bool = False) -> dict[str, Any]:
             sizes.append(sum(f.stat().st_size for f in (Path(tmp) / "run" / "bag").iterdir()) / duration)
     figures["recorded_run_steps_per_s"] = round(statistics.median(rates))
     figures["bag_bytes_per_sim_s"] = round(statistics.median(sizes))
+    figures.update(_module_benchmarks(quick))
     figures["notes"] = ("plant+table, six-story/two-story zeroed nonlinear plant at dt = 0.5 ms; recorded run: "
                         f"six-story zeroed bi-directional El Centro, {duration:.0f} s, MCAP zstd chunks; "
                         f"median of {reps}")
     return figures
+
+
+def _module_benchmarks(quick: bool) -> dict[str, Any]:
+    """Figures of every module in :mod:`iso_lab.benchmarks`."""
+    import importlib
+    import pkgutil
+
+    from iso_lab import benchmarks
+    out: dict[str, Any] = {}
+    for info in sorted(pkgutil.iter_modules(benchmarks.__path__), key=lambda m: m.name):
+        out.update(importlib.import_module(f"iso_lab.benchmarks.{info.name}").measure(quick=quick))
+    return out

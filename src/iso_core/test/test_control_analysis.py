@@ -54,8 +54,14 @@ def test_closed_loop_rms_equals_scipy_lyapunov() -> None:
     A = np.block([[loop.A, loop.E @ C_e], [np.zeros((2, loop.A.shape[0])), A_e]])
     E = np.vstack([np.zeros((loop.A.shape[0], 1)), B_e])
     C = np.hstack([loop.C, loop.F @ C_e])
-    Q = scipy.linalg.solve_continuous_lyapunov(A, -E @ E.T)
-    ref = np.sqrt(np.diag(C @ Q @ C.T))
+    # scipy's solver on the diagonally balanced problem (states span m .. Pa: cond(A) ~ 1e13 unbalanced,
+    # where the unbalanced solve leaves a relative residual of several percent)
+    (_, (sc, _)) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    A_b, E_b, C_b = A / sc[:, None] * sc[None, :], E / sc[:, None], C * sc[None, :]
+    Q = scipy.linalg.solve_continuous_lyapunov(A_b, -E_b @ E_b.T)
+    residual = A_b @ Q + Q @ A_b.T + E_b @ E_b.T
+    assert np.linalg.norm(residual) < 1e-9 * np.linalg.norm(E_b @ E_b.T)
+    ref = np.sqrt(np.diag(C_b @ Q @ C_b.T))
     np.testing.assert_allclose([rms[k] for k in loop.outputs], ref, rtol=1e-8)
     assert set(rms) == {*model.outputs, "u_y"}
 

@@ -18,11 +18,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 import iso_core
+from iso_core.control.artifact import content_hash, load_artifact
+from iso_core.control.h2lqg import H2LQGController
 from iso_core.excitation.blwn import blwn, modified_blwn
 from iso_core.excitation.drive import drive_acceleration, naive_drive
 from iso_core.model.plant import ACTUATORS, CONFIGS
 from iso_core.model.specimens import SPECIMENS, specimen
 from iso_core.sim.bag_writer import BagWriter
+from iso_core.sim.controller_step import ControllerCommand, EstimatorStep
 from iso_core.sim.plant_step import PlantStepper
 from iso_core.sim.rundir import prepare_run_dir, write_run_json
 from iso_core.sim.table_step import TABLE_SENSOR_CHANNELS, TableStep
@@ -68,6 +71,13 @@ class ExperimentSpec:
     command: str = "zero"
     command_rms_m: float = 0.5e-3
     command_actuators: tuple[str, ...] = ("y",)
+    controllers: tuple[str, ...] = ()
+    """Controller artifact files (one, or the x and y controllers of the six-story building)."""
+    controller_mode: str = "active"
+    """'active' (closed loop) or 'open_loop' (loop-gain test: the BLWN command is applied, the
+    controller's u_o = -K xhat is recorded but not applied, SPEC 7)."""
+    pre_run_s: float = 0.5
+    """Quiet window before the excitation in which the controller measures the DC offsets."""
 
 
 @dataclass
@@ -80,6 +90,9 @@ class PreparedExperiment:
     plant: PlantStepper
     commands: Array
     excitation_info: dict[str, Any]
+    estimator: EstimatorStep | None = None
+    commander: ControllerCommand | None = None
+    controller_info: list[dict[str, Any]] | None = None
 
 
 @dataclass(frozen=True)
@@ -111,6 +124,14 @@ def prepare(spec: ExperimentSpec) -> PreparedExperiment:
     _check(spec.direction in ("y", "xy"), f"direction must be 'y' or 'xy', got {spec.direction!r}")
     _check(spec.command in ("zero", "blwn"), f"command must be 'zero' or 'blwn', got {spec.command!r}")
     _check(spec.config != "passive" or spec.command == "zero", "passive isolation has no actuators to command")
+    _check(spec.config == "active" or not spec.controllers,
+           f"a controller needs --config active (got {spec.config!r})")
+    _check(spec.config != "active" or bool(spec.controllers), "active control needs a controller")
+    _check(spec.controller_mode in ("active", "open_loop"),
+           f"controller mode must be 'active' or 'open_loop', got {spec.controller_mode!r}")
+    _check(spec.controller_mode != "open_loop" or spec.command == "blwn",
+           "an open-loop (loop gain) test needs the BLWN test command (--command blwn)")
+    _check(np.isfinite(spec.pre_run_s) and spec.pre_run_s >= 0, "pre-run window must be >= 0 s")
     bad = [a for a in spec.command_actuators if a not in ACTUATORS]
     _check(not bad, f"unknown actuator(s) {bad}; choose from {', '.join(ACTUATORS)}")
     _check(np.isfinite(spec.command_rms_m) and spec.command_rms_m > 0, "command RMS must be positive")
@@ -151,6 +172,12 @@ def prepare(spec: ExperimentSpec) -> PreparedExperiment:
         else:
             raise ValueError(f"table mode must be 'drive' or 'bypass', got {spec.table_mode!r}")
     _check(n >= 2, "the experiment is shorter than two samples")
+    controllers = [_load_controller(path) for path in spec.controllers]
+    n_pre = int(round(spec.pre_run_s / dt)) if controllers else 0
+    if n_pre:
+        # quiet pre-run window (offset measurement) in front of the excitation
+        signal = np.vstack([np.zeros((n_pre, 2)), signal])
+        n += n_pre
     table = TableStep(signal, dt, mode=mode, sensors=sp.sensors, seed=spec.seed + 7)
     if mode == "drive":
         strokes = table.params.strokes
@@ -161,18 +188,48 @@ def prepare(spec: ExperimentSpec) -> PreparedExperiment:
 
     commands = np.zeros((n, plant.n_u))
     if spec.command == "blwn":
+        n_cmd = n - n_pre
         for j, name in enumerate(spec.command_actuators):
             col = plant.actuator_names.index(name)
-            commands[:, col] = blwn(n * dt, dt, band_hz=(0.0, 50.0), rms=spec.command_rms_m,
-                                    seed=spec.seed + 1000 + j)[:n]
+            commands[n_pre:, col] = blwn(n_cmd * dt, dt, band_hz=(0.0, 50.0), rms=spec.command_rms_m,
+                                         seed=spec.seed + 1000 + j)[:n_cmd]
+    estimator = commander = None
+    controller_info = None
+    if controllers:
+        try:
+            estimator = EstimatorStep([c for c, _ in controllers], plant.sensor_channels, TABLE_SENSOR_CHANNELS,
+                                      pre_run_steps=n_pre)
+        except ValueError as exc:
+            raise ValueError(f"controller does not fit the {spec.building} plant: {exc}") from None
+        commander = ControllerCommand([c for c, _ in controllers], mode=spec.controller_mode,
+                                      injected=commands if spec.controller_mode == "open_loop" else None,
+                                      pre_run_steps=n_pre)
+        controller_info = [info for _, info in controllers]
+        for c, _ in controllers:
+            designed_for = c.model_id.split("/")[0]
+            _check(designed_for not in SPECIMENS or designed_for == spec.building,
+                   f"controller {c.name} was designed for {designed_for}, not {spec.building}")
     return PreparedExperiment(spec=spec, n_steps=n, table=table, plant=plant, commands=commands,
-                              excitation_info=info)
+                              excitation_info=info, estimator=estimator, commander=commander,
+                              controller_info=controller_info)
+
+
+def _load_controller(path: str) -> tuple[H2LQGController, dict[str, Any]]:
+    """Load and describe a controller artifact (clear one-line errors)."""
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f"controller artifact {path} not found (design it with: isolab design)")
+    controller = load_artifact(file)
+    info = {"path": str(file.resolve()), "name": controller.name, "model_id": controller.model_id,
+            "hash": content_hash(controller), "measurements": list(controller.measurements),
+            "commands": list(controller.commands), "feedforward": controller.feedforward}
+    return controller, info
 
 
 class _BagSink:
     """Writes each step's channels to the bag, one message per loop topic."""
 
-    def __init__(self, bag: BagWriter, plant: PlantStepper) -> None:
+    def __init__(self, bag: BagWriter, plant: PlantStepper, estimator: EstimatorStep | None) -> None:
         self.bag = bag
         self.clock = bag.add_clock("/clock")
         self.acc = bag.add_accel("/table/acceleration", "table")
@@ -182,9 +239,13 @@ class _BagSink:
         self.truth = bag.add_joint_state("/plant/truth", list(plant.truth_channels))
         self.react = bag.add_wrench("/plant/base_reaction", "table")
         self.cmd = bag.add_joint_state("/actuators/command", list(plant.actuator_names)) if plant.n_u else None
+        self.xhat = self.u_comp = None
+        if estimator is not None:
+            self.xhat = bag.add_joint_state("/estimator/state", list(estimator.state_names))
+            self.u_comp = bag.add_joint_state("/controller/command_computed", list(plant.actuator_names))
 
     def step(self, stamp: int, ag: Array, ag_meas: Array, drive: Array, y: Array, z: Array,
-             f_bs: Array, u: Array) -> None:
+             f_bs: Array, u: Array, xhat: Array | None, u_comp: Array | None) -> None:
         self.clock(stamp)
         self.acc(stamp, (ag[0], ag[1], 0.0), (0.0, 0.0, 0.0))
         self.tsens(stamp, ag_meas)
@@ -194,6 +255,9 @@ class _BagSink:
         self.react(stamp, (f_bs[0], f_bs[1], 0.0), (0.0, 0.0, f_bs[2]))
         if self.cmd is not None:
             self.cmd(stamp, u)
+        if self.xhat is not None and self.u_comp is not None:
+            self.xhat(stamp, xhat)
+            self.u_comp(stamp, u_comp)
 
     def diagnostics(self, stamp: int, statuses: list[dict[str, Any]]) -> None:
         self.bag.write_diagnostics(stamp, statuses)
@@ -203,14 +267,16 @@ class ArraySink:
     """Keeps each step's channels in memory (calibration, tests): ``arrays()`` returns them."""
 
     def __init__(self, n: int, plant: PlantStepper) -> None:
-        self._rows: dict[str, list[Array]] = {k: [] for k in ("ag", "ag_meas", "drive", "y", "z", "f_bs", "u")}
+        self._rows: dict[str, list[Array]] = {
+            k: [] for k in ("ag", "ag_meas", "drive", "y", "z", "f_bs", "u", "xhat", "u_computed")}
         self.sensor_channels, self.truth_channels = plant.sensor_channels, plant.truth_channels
 
     def step(self, stamp: int, ag: Array, ag_meas: Array, drive: Array, y: Array, z: Array,
-             f_bs: Array, u: Array) -> None:
+             f_bs: Array, u: Array, xhat: Array | None, u_comp: Array | None) -> None:
         for key, value in (("ag", ag), ("ag_meas", ag_meas), ("drive", drive), ("y", y), ("z", z),
-                           ("f_bs", f_bs), ("u", u)):
-            self._rows[key].append(np.array(value, dtype=float))
+                           ("f_bs", f_bs), ("u", u), ("xhat", xhat), ("u_computed", u_comp)):
+            if value is not None:
+                self._rows[key].append(np.array(value, dtype=float))
 
     def diagnostics(self, stamp: int, statuses: list[dict[str, Any]]) -> None:
         pass
@@ -222,6 +288,7 @@ class ArraySink:
 def _loop(prep: PreparedExperiment, sink: _BagSink | ArraySink, progress: ProgressFn | None) -> tuple[str, str, int]:
     """The lock-step loop of ARCHITECTURE 3; returns ``(outcome, reason, last step)``."""
     sp, plant, table = prep.spec, prep.plant, prep.table
+    estimator, commander = prep.estimator, prep.commander
     dt_ns = int(round(sp.dt * 1e9))
     u_prev = np.zeros(plant.n_u)
     ag_prev = np.zeros(2)
@@ -236,23 +303,29 @@ def _loop(prep: PreparedExperiment, sink: _BagSink | ArraySink, progress: Progre
             # 2. plant[k]: command u[k-1] and ground acceleration a_g[k-1] held (ZOH)
             plant.step(u_prev, ag_prev)
             y, z, f_bs = plant.measure()
-            # 3./4. estimator and commander (here: the prescribed command)
-            u = prep.commands[k]
-            sink.step(stamp, ag, ag_meas, drive, y, z, f_bs, u)
+            if estimator is not None and commander is not None:
+                # 3. estimator[k]: y[k], table sensors[k] and the APPLIED u[k-1]
+                xhat = estimator.step(y, ag_meas, u_prev)
+                # 4. commander[k]: u[k] = sat(-K xhat[k]) (or the open-loop test signal)
+                u, u_comp = commander.step(k, xhat)
+            else:
+                # no controller: the prescribed command (zero, or open-loop actuator BLWN)
+                u, xhat, u_comp = prep.commands[k], None, None
+            sink.step(stamp, ag, ag_meas, drive, y, z, f_bs, u, xhat, u_comp)
             k_done = k
             if not (np.all(np.isfinite(z)) and abs(z[0]) < DIVERGENCE_DISP and abs(z[1]) < DIVERGENCE_DISP):
                 outcome = "aborted"
                 reason = f"response diverged at t = {k * sp.dt:.4f} s (base displacement beyond 10 in or NaN)"
                 break
             if k % diag_every == 0:
-                sink.diagnostics(stamp, _statuses(plant, table, "running"))
+                sink.diagnostics(stamp, _statuses(prep, "running"))
             if progress is not None and k % 2000 == 0:
                 progress(k, prep.n_steps - 1)
             u_prev, ag_prev, f_bs_prev = u, ag, f_bs
     except KeyboardInterrupt:
         outcome, reason = "aborted", "interrupted by the user"
     finally:
-        sink.diagnostics(k_done * dt_ns, _statuses(plant, table, outcome, reason))
+        sink.diagnostics(k_done * dt_ns, _statuses(prep, outcome, reason))
     if progress is not None:
         progress(prep.n_steps - 1, prep.n_steps - 1)
     return outcome, reason, k_done
@@ -275,15 +348,19 @@ def run_experiment(spec: ExperimentSpec | PreparedExperiment, out: Path, *, over
     write_run_json(run_dir, info)
     t0 = time.perf_counter()
     with BagWriter(run_dir / "bag") as bag:
-        outcome, reason, k_done = _loop(prep, _BagSink(bag, prep.plant), progress)
+        outcome, reason, k_done = _loop(prep, _BagSink(bag, prep.plant, prep.estimator), progress)
     wall = time.perf_counter() - t0
     info.update(outcome=outcome, reason=reason, steps=k_done, wall_s=round(wall, 3),
                 counters=dataclasses.asdict(prep.plant.counters), table_counters=_table_counters(prep.table))
+    if prep.commander is not None:
+        info["saturation"] = {"samples": prep.commander.saturation_counts(),
+                              "events": prep.commander.saturation_events()}
     write_run_json(run_dir, info)
     return RunResult(run_dir=run_dir, outcome=outcome, reason=reason, steps=k_done, wall_s=wall)
 
 
-def _statuses(plant: PlantStepper, table: TableStep, state: str, reason: str = "") -> list[dict[str, Any]]:
+def _statuses(prep: PreparedExperiment, state: str, reason: str = "") -> list[dict[str, Any]]:
+    plant, table = prep.plant, prep.table
     c = plant.counters
     level = 0 if state in ("running", "completed") else 2
     if state != "aborted" and (c.bearing_travel or c.actuator_stroke):
@@ -291,8 +368,17 @@ def _statuses(plant: PlantStepper, table: TableStep, state: str, reason: str = "
     values = {"bearing_travel_exceeded": str(c.bearing_travel), "actuator_stroke_hits": str(c.actuator_stroke),
               "actuator_force_limited": str(c.actuator_force), "state": state}
     values.update({f"table_{k}": str(v) for k, v in _table_counters(table).items()})
-    return [{"level": level, "name": "isolab/plant", "message": reason or state, "hardware_id": "sim",
-             "values": values}]
+    statuses = [{"level": level, "name": "isolab/plant", "message": reason or state, "hardware_id": "sim",
+                 "values": values}]
+    if prep.commander is not None and prep.estimator is not None:
+        sat = prep.commander.saturation_counts()
+        events = prep.commander.saturation_events()
+        ctrl = {f"saturated_samples_{a}": str(v) for a, v in sat.items()}
+        ctrl.update({f"saturation_events_{a}": str(v) for a, v in events.items()})
+        ctrl.update({f"innovation_rms_{i}": f"{v:.6g}" for i, v in enumerate(prep.estimator.innovation_rms())})
+        statuses.append({"level": 1 if any(sat.values()) else 0, "name": "isolab/controller",
+                         "message": f"mode {prep.commander.mode}", "hardware_id": "sim", "values": ctrl})
+    return statuses
 
 
 def _table_counters(table: TableStep) -> dict[str, Any]:
@@ -317,7 +403,8 @@ def _run_info(prep: PreparedExperiment, dt_ns: int) -> dict[str, Any]:
         "n_steps_planned": prep.n_steps - 1,
         "seeds": {"plant_sensors": sp.seed, "table_sensors": sp.seed + 7, "excitation": sp.seed},
         "excitation": prep.excitation_info,
-        "controller": None,
+        "controller": prep.controller_info,
+        "pre_run_steps": prep.estimator.pre_run_steps if prep.estimator is not None else 0,
         "drive_file": None,
         "channels": {"sensors": list(prep.plant.sensor_channels), "truth": list(prep.plant.truth_channels),
                      "commands": list(prep.plant.actuator_names), "table_sensors": list(TABLE_SENSOR_CHANNELS)},

@@ -82,8 +82,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------------------------------- run
 def cmd_run(args: argparse.Namespace) -> int:
     from iso_core.sim.engine import ExperimentSpec, prepare, run_experiment
-    if args.config == "active":
-        raise UsageError("active control needs a controller (not available yet): use passive or zeroed")
+    controllers = _resolve_controllers(args.building, args.controller, args.controllers_dir)
+    if args.config == "active" and not controllers:
+        raise UsageError("active control needs a controller: --controller NAME (see isolab controllers)")
     out = Path(args.out)
     if out.exists() and any(out.iterdir()) and not args.overwrite:
         raise UsageError(f"{out} already holds a run; choose another --out or pass --overwrite")
@@ -91,7 +92,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                           pga_g=args.pga, duration_s=args.duration, seed=args.seed, dt=args.dt,
                           direction=args.direction, table_mode=args.table, bearing=args.bearing,
                           command=args.command, command_rms_m=args.command_rms,
-                          command_actuators=tuple(args.command_actuators.split(",")))
+                          command_actuators=tuple(args.command_actuators.split(",")),
+                          controllers=controllers, controller_mode=args.controller_mode)
     try:
         prep = prepare(spec)
     except (ValueError, FileNotFoundError, KeyError) as exc:
@@ -102,6 +104,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     _emit(args, figures, f"run {result.outcome}{': ' + result.reason if result.reason else ''}; "
           f"{result.steps} steps in {result.wall_s:.1f} s -> {result.run_dir}")
     return 0 if result.outcome == "completed" else 1
+
+
+def _resolve_controllers(building: str, names: str | None, directory: str) -> tuple[str, ...]:
+    """Artifact paths for ``--controller``: catalogue names (six-story NAME means NAME_x and NAME_y)
+    looked up in ``directory/<building>/``, or artifact file paths; comma-separated."""
+    if not names:
+        return ()
+    paths: list[str] = []
+    for name in (n.strip() for n in names.split(",") if n.strip()):
+        if name.endswith(".json") or "/" in name:
+            if not Path(name).is_file():
+                raise UsageError(f"controller artifact {name} not found")
+            paths.append(name)
+            continue
+        parts = [f"{name}_x", f"{name}_y"] if building == "six_story" and not name.endswith(("_x", "_y")) else [name]
+        for part in parts:
+            path = Path(directory) / building / f"{part}.json"
+            if not path.is_file():
+                raise UsageError(f"controller {part} for {building} is not designed ({path} missing): "
+                                 f"run isolab design --building {building} --controller {name.split('_')[0]}")
+            paths.append(str(path))
+    return tuple(paths)
 
 
 # ------------------------------------------------------------------------------------------ records
@@ -185,6 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="prescribed actuator command: zero, or open-loop BLWN (0-50 Hz)")
     r.add_argument("--command-rms", type=float, default=0.5e-3, help="RMS of the BLWN command [m]")
     r.add_argument("--command-actuators", default="y", help="comma list of x1,x2,y for the BLWN command")
+    r.add_argument("--controller", default=None,
+                   help="catalogue controller (e.g. F1; six-story F means F_x + F_y) or artifact path(s), "
+                   "comma-separated; needs --config active")
+    r.add_argument("--controllers-dir", default="controllers", help="where isolab design wrote the artifacts")
+    r.add_argument("--controller-mode", default="active", choices=("active", "open_loop"),
+                   help="open_loop: loop-gain test, apply --command blwn and record u_o = -K xhat unapplied")
     r.add_argument("--out", required=True, help="run directory to create")
     r.add_argument("--overwrite", action="store_true")
     r.add_argument("--json", action="store_true")

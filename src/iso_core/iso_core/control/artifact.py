@@ -47,6 +47,7 @@ __all__ = [
     "controller_from_dict",
     "controller_to_dict",
     "load_artifact",
+    "load_selection",
     "save_artifact",
     "validate_against_channels",
 ]
@@ -78,8 +79,9 @@ def _canonical(payload: Mapping[str, Any]) -> bytes:
     return json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False).encode("utf-8")
 
 
-def controller_to_dict(controller: H2LQGController) -> dict[str, Any]:
-    """JSON-ready dict of ``controller`` including its ``sha256``."""
+def controller_to_dict(controller: H2LQGController, *, selection: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """JSON-ready dict of ``controller`` including its ``sha256`` (and the optional ``selection``:
+    the weight sweep and choice that produced it)."""
     plant, w = controller.plant, controller.weights
     payload: dict[str, Any] = {
         "format": FORMAT,
@@ -103,6 +105,8 @@ def controller_to_dict(controller: H2LQGController) -> dict[str, Any]:
         "discrete": {name: _list(getattr(controller, name)) for name in _DISCRETE},
         "report": controller.report.to_dict() if controller.report is not None else None,
     }
+    if selection is not None:
+        payload["selection"] = dict(selection)
     payload["sha256"] = hashlib.sha256(_canonical(payload)).hexdigest()
     return payload
 
@@ -155,7 +159,9 @@ def controller_from_dict(data: Mapping[str, Any], *, check_hash: bool = True) ->
         Unknown or missing keys, wrong format or version, hash mismatch, matrix sizes inconsistent
         with the channel lists (naming the matrix and both shapes), non-finite values, ``dt <= 0``.
     """
-    data = _keys("artifact", data, _TOP)
+    # "selection" (the weight sweep that chose the design, SPEC 7) is optional and free-form
+    data = _keys("artifact", {k: v for k, v in data.items() if k != "selection"}, _TOP) | (
+        {"selection": data["selection"]} if "selection" in data else {})
     if data["format"] != FORMAT:
         raise ArtifactError(f"artifact format is {data['format']!r}, expected {FORMAT!r}")
     if data["version"] != VERSION:
@@ -229,7 +235,7 @@ def controller_from_dict(data: Mapping[str, Any], *, check_hash: bool = True) ->
 
 
 def save_artifact(path: str | os.PathLike[str], controller: H2LQGController, *,
-                  overwrite: bool = False) -> str:
+                  overwrite: bool = False, selection: Mapping[str, Any] | None = None) -> str:
     """Write ``controller`` to ``path`` (JSON); return its content hash.
 
     Raises
@@ -240,7 +246,7 @@ def save_artifact(path: str | os.PathLike[str], controller: H2LQGController, *,
     target = Path(path)
     if target.exists() and not overwrite:
         raise FileExistsError(f"controller artifact {str(target)!r} exists (pass overwrite=True to replace it)")
-    payload = controller_to_dict(controller)
+    payload = controller_to_dict(controller, selection=selection)
     text = json.dumps(payload, indent=1, allow_nan=False)
     target.parent.mkdir(parents=True, exist_ok=True)
     # write to a temporary file in the same directory, then rename (no half-written artifacts)
@@ -309,3 +315,10 @@ def validate_against_channels(controller: H2LQGController, available_measurement
     if problems:
         raise ArtifactError(f"controller {controller.name!r}: " + "; ".join(problems))
     return [avail_m.index(s) for s in controller.measurements], [avail_c.index(s) for s in controller.commands]
+
+
+def load_selection(path: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The weight-selection record stored with an artifact (None if it has none)."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    sel = data.get("selection") if isinstance(data, dict) else None
+    return dict(sel) if isinstance(sel, dict) else None

@@ -113,7 +113,8 @@ class ControllerCommand:
         """``(u_applied, u_computed)`` for step ``k``, each (3,) in actuator order x1, x2, y."""
         u = np.zeros(len(COMMAND_CHANNELS))
         u_comp = np.zeros(len(COMMAND_CHANNELS))
-        if k <= self.pre_run_steps:
+        if k < self.pre_run_steps:
+            # pre-run window (rows 0 .. n_pre-1 of the signals are the quiet window)
             return u, u_comp
         for cmd, c_idx, x_sl in zip(self.commanders, self._cmd_idx, self._x_idx, strict=True):
             inj = None if self.injected is None else self.injected[k, c_idx]

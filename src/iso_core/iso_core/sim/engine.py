@@ -8,6 +8,7 @@ writes ``run.json``. Everything is validated before the run directory is created
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -196,6 +197,10 @@ def prepare(spec: ExperimentSpec) -> PreparedExperiment:
     estimator = commander = None
     controller_info = None
     if controllers:
+        for c, _ in controllers:
+            designed_for = c.model_id.split("/")[0]
+            _check(designed_for not in SPECIMENS or designed_for == spec.building,
+                   f"controller {c.name} was designed for {designed_for}, not {spec.building}")
         try:
             estimator = EstimatorStep([c for c, _ in controllers], plant.sensor_channels, TABLE_SENSOR_CHANNELS,
                                       pre_run_steps=n_pre)
@@ -205,10 +210,6 @@ def prepare(spec: ExperimentSpec) -> PreparedExperiment:
                                       injected=commands if spec.controller_mode == "open_loop" else None,
                                       pre_run_steps=n_pre)
         controller_info = [info for _, info in controllers]
-        for c, _ in controllers:
-            designed_for = c.model_id.split("/")[0]
-            _check(designed_for not in SPECIMENS or designed_for == spec.building,
-                   f"controller {c.name} was designed for {designed_for}, not {spec.building}")
     return PreparedExperiment(spec=spec, n_steps=n, table=table, plant=plant, commands=commands,
                               excitation_info=info, estimator=estimator, commander=commander,
                               controller_info=controller_info)
@@ -220,8 +221,9 @@ def _load_controller(path: str) -> tuple[H2LQGController, dict[str, Any]]:
     if not file.is_file():
         raise ValueError(f"controller artifact {path} not found (design it with: isolab design)")
     controller = load_artifact(file)
+    stored = json.loads(file.read_text(encoding="utf-8")).get("sha256")
     info = {"path": str(file.resolve()), "name": controller.name, "model_id": controller.model_id,
-            "hash": content_hash(controller), "measurements": list(controller.measurements),
+            "hash": stored or content_hash(controller), "measurements": list(controller.measurements),
             "commands": list(controller.commands), "feedforward": controller.feedforward}
     return controller, info
 

@@ -37,7 +37,8 @@ class Programme:
                 f"configuration at {self.blwn_pga_g:g} g drive peak",
                 f"records: {', '.join(self.records)} at {', '.join(f'{p:g}' for p in self.pgas_g)} g"
                 + (f", first {self.record_duration_s:g} s" if self.record_duration_s else ", whole records")
-                + ", played through drives found by transfer function iteration (in-process engine)",
+                + ", played through drives found by transfer function iteration (in-process engine; "
+                "runs without an iterated drive say so in their notes)",
                 f"loop-gain tests: actuator BLWN {1e3 * self.loopgain_rms_m:g} mm RMS, {self.loopgain_duration_s:g} s "
                 "per active controller (open-loop mode)",
                 "evaluation runs through the " + ("separate-process ROS 2 graph" if self.eval_engine == "ros"

@@ -1,0 +1,70 @@
+"""Campaign: planning, resumable execution, report regenerated from the bags."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+
+from iso_core.analysis.report import ReportRun, write_campaign_report
+from iso_lab.campaign import execute, is_done
+from iso_lab.campaign_plans import plan_runs, programme
+from iso_lab.commands.campaign import _ensure_controllers
+
+pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
+
+
+def test_quick_programme_is_the_stated_subset() -> None:
+    p = programme("two_story", quick=True, engine="inproc")
+    assert p.configs == ("passive", "zeroed", "F1", "FA4", "B3", "BA2")
+    assert p.records == ("elcentro", "kobe")
+    runs = plan_runs(p, Path("c"), {})
+    groups = [r.group for r in runs]
+    assert groups.count("blwn") == 6 and groups.count("record") == 12 and groups.count("loopgain") == 4
+    assert all(r.notes for r in runs if r.group == "record")  # no iterated drive given: said so
+    six = programme("six_story", quick=False, engine="inproc")
+    assert len(six.records) == 5 and six.pgas_g == (0.05, 0.1, 0.15, 0.2) and six.direction == "xy"
+    with pytest.raises(ValueError, match="no campaign programme"):
+        programme("ten_story", quick=True)
+
+
+def test_tiny_campaign_runs_resumes_and_reports(tmp_path: Path) -> None:
+    p = dataclasses.replace(programme("two_story", quick=True, engine="inproc"), configs=("passive", "zeroed", "BA2"),
+                            records=("elcentro",), record_duration_s=6.0, blwn_duration_s=20.0,
+                            loopgain_duration_s=10.0)
+    artifacts = _ensure_controllers("two_story", list(p.configs), tmp_path / "controllers", quiet=True)
+    runs = plan_runs(p, tmp_path / "controllers", {})
+    results = execute(runs, tmp_path / "runs", quiet=True)
+    assert [r["outcome"] for r in results] == ["completed"] * len(runs)
+    assert all(is_done(r, tmp_path / "runs" / r.run_id) for r in runs)
+    stamp = (tmp_path / "runs" / "blwn" / "BA2" / "run.json").stat().st_mtime_ns
+    again = execute(runs, tmp_path / "runs", quiet=True)
+    assert all(r["reason"] == "kept (already done)" for r in again)
+    assert (tmp_path / "runs" / "blwn" / "BA2" / "run.json").stat().st_mtime_ns == stamp
+    report_runs = [ReportRun(r.run_id, r.group, r.label, tmp_path / "runs" / r.run_id, "completed", r.record,
+                             r.pga_g, r.engine, r.notes) for r in runs]
+    report = write_campaign_report(tmp_path / "report", title="tiny", building="two_story", runs=report_runs,
+                                   header=p.describe(), assumptions=["test"], artifacts=artifacts)
+    text = report.read_text()
+    assert "Verdict per controller" in text and "| BA2 |" in text
+    for name in ("bode.png", "time_elcentro_0.10g.png", "loopgain_BA2.png", "verdict.csv", "report.html"):
+        assert (tmp_path / "report" / name).stat().st_size > 0, name
+    rows = (tmp_path / "report" / "verdict.csv").read_text().splitlines()
+    assert rows[0].startswith("controller,") and rows[1].startswith("BA2,")
+
+
+def test_failed_or_missing_runs_are_reported_as_partial(tmp_path: Path) -> None:
+    p = dataclasses.replace(programme("two_story", quick=True, engine="inproc"), configs=("passive", "zeroed"),
+                            records=("elcentro",), record_duration_s=4.0, blwn_duration_s=10.0)
+    runs = plan_runs(p, tmp_path / "controllers", {})
+    execute(runs[:1], tmp_path / "runs", quiet=True)
+    report_runs = []
+    for r in runs:
+        info = tmp_path / "runs" / r.run_id / "run.json"
+        state = json.loads(info.read_text())["outcome"] if info.is_file() else "missing"
+        report_runs.append(ReportRun(r.run_id, r.group, r.label, tmp_path / "runs" / r.run_id, state))
+    text = write_campaign_report(tmp_path / "rep", title="t", building="two_story", runs=report_runs,
+                                 header=[], assumptions=[]).read_text()
+    assert "Runs left out (partial results)" in text and "blwn/zeroed: missing" in text

@@ -373,7 +373,7 @@ def write_campaign_report(out: Path, *, title: str, building: str, runs: Sequenc
         rows = []
         for label in members:
             b = comps.get(f"blwn/{label}")
-            row: list[Any] = [label,
+            row = [label,
                               _ratio(b, f"true_disp_base_{axis}", "first_mode_ratio", ref_main),
                               _ratio(b, f"true_acc_{roof}_{axis}", "first_mode_ratio", ref_main),
                               _ratio(b, f"true_disp_base_{axis}", "band_rms_ratio", ref_main),

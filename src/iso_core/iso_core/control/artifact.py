@@ -160,8 +160,8 @@ def controller_from_dict(data: Mapping[str, Any], *, check_hash: bool = True) ->
         with the channel lists (naming the matrix and both shapes), non-finite values, ``dt <= 0``.
     """
     # "selection" (the weight sweep that chose the design, SPEC 7) is optional and free-form
-    data = _keys("artifact", {k: v for k, v in data.items() if k != "selection"}, _TOP) | (
-        {"selection": data["selection"]} if "selection" in data else {})
+    data = {**_keys("artifact", {k: v for k, v in data.items() if k != "selection"}, _TOP),
+            **({"selection": data["selection"]} if "selection" in data else {})}
     if data["format"] != FORMAT:
         raise ArtifactError(f"artifact format is {data['format']!r}, expected {FORMAT!r}")
     if data["version"] != VERSION:

@@ -219,12 +219,12 @@ def design_entry(e: CatalogueEntry, *, r_u_grid: Sequence[float] = R_U_GRID, q_w
         # floor objective: lowest acceleration ratio; base objective: lowest displacement ratio
         return p.acc_ratio if e.objective == "floor" else p.disp_ratio
 
-    passed = [p for p in usable if p[0].qualified and p[0].passed]
-    qualified = [p for p in usable if p[0].qualified]
-    if passed:
-        best, status = min(passed, key=lambda p: score(p[0])), "passed"
-    elif qualified:
-        best, status = min(qualified, key=lambda p: score(p[0])), "failed L/S"
+    passing = [p for p in usable if p[0].qualified and p[0].passed]
+    qualifying = [p for p in usable if p[0].qualified]
+    if passing:
+        best, status = min(passing, key=lambda p: score(p[0])), "passed"
+    elif qualifying:
+        best, status = min(qualifying, key=lambda p: score(p[0])), "failed L/S"
     else:
         best, status = min(usable, key=lambda p: p[0].disp_ratio + p[0].acc_ratio), "not qualified"
     chosen, controller, ratio = best

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -85,7 +86,7 @@ class ActuatorParams:
     @classmethod
     def table_4_1(cls, order: int = 2, **changes: float | bool) -> ActuatorParams:
         """The fitted two-story y actuator of Table 4.1 for model ``order``, converted to SI."""
-        common = dict(area=0.25 * units.IN2, V=1.875 * units.IN3, K_P=1.0 * _MA_PER_IN)
+        common: dict[str, Any] = dict(area=0.25 * units.IN2, V=1.875 * units.IN3, K_P=1.0 * _MA_PER_IN)
         if order == 3:
             p = cls(order=3, tau_v=5e-3, kq1=22 * _FLOW_GAIN, kq2=18 * _FLOW_GAIN,
                     kc1=25e-5 * _FLOW_PRESS, kc2=20e-5 * _FLOW_PRESS, k_v=0.8,

@@ -109,7 +109,7 @@ class StateSpaceModel:
 
     def poles(self) -> NDArray[np.complex128]:
         """Eigenvalues of A [rad/s]."""
-        return np.linalg.eigvals(self.A)
+        return np.asarray(np.linalg.eigvals(self.A), dtype=complex)
 
     def natural_frequencies_hz(self) -> Array:
         """Undamped natural frequencies |lambda| / 2 pi of the oscillatory poles, ascending."""

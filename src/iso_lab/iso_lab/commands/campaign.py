@@ -115,8 +115,9 @@ def run(args: argparse.Namespace) -> int:
                                    header=header, assumptions=assumptions, iterations=iterations,
                                    artifacts=artifacts)
     failed = [r for r in results if r["outcome"] != "completed"]
-    figures = {"campaign_dir": str(out), "report": str(report), "report_html": str(report.with_suffix(".html")),
-               "runs": len(runs), "failed": [f"{r['run_id']}: {r['reason']}" for r in failed],
+    figures: dict[str, Any] = {
+        "campaign_dir": str(out), "report": str(report), "report_html": str(report.with_suffix(".html")),
+        "runs": len(runs), "failed": [f"{r['run_id']}: {r['reason']}" for r in failed],
                "wall_s": round(time.perf_counter() - t0, 1)}
     if args.json:
         print(json.dumps(figures, indent=2))

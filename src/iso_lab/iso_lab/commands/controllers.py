@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 NAME = "controllers"
 HELP = "list the controller catalogue and which controllers are designed / passed"
@@ -22,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from iso_core.control.artifact import load_selection
     from iso_core.control.catalogue import CATALOGUE
-    rows = []
+    rows: list[dict[str, Any]] = []
     for building, entries in CATALOGUE.items():
         if args.building and building != args.building:
             continue

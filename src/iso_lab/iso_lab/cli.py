@@ -90,12 +90,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UsageError(f"{out} already holds a run; choose another --out or pass --overwrite")
     spec = ExperimentSpec(building=args.building, config=args.config, excitation=args.excitation,
                           pga_g=args.pga, duration_s=args.duration, seed=args.seed, dt=args.dt,
-                          direction=args.direction, table_mode=args.table, bearing=args.bearing,
+                          direction=args.direction, table_mode="drive" if args.table == "iterated" else args.table,
+                          bearing=args.bearing,
                           command=args.command, command_rms_m=args.command_rms,
                           command_actuators=tuple(args.command_actuators.split(",")),
                           controllers=controllers, controller_mode=args.controller_mode)
     try:
-        prep = prepare(spec)
+        prep = prepare(spec)  # validates everything first (one clear error)
+        if args.table == "iterated" and spec.excitation not in ("blwn", "none"):
+            prep = prepare(_with_iterated_drive(spec, args))
     except (ValueError, FileNotFoundError, KeyError) as exc:
         raise UsageError(str(exc).splitlines()[0]) from None
     result = run_experiment(prep, out, overwrite=args.overwrite, progress=_progress("run", args.json))
@@ -104,6 +107,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     _emit(args, figures, f"run {result.outcome}{': ' + result.reason if result.reason else ''}; "
           f"{result.steps} steps in {result.wall_s:.1f} s -> {result.run_dir}")
     return 0 if result.outcome == "completed" else 1
+
+
+def _with_iterated_drive(spec: Any, args: argparse.Namespace) -> Any:
+    """``--table iterated`` (default) for a record: the drive found by ``isolab iterate`` in --drives."""
+    import dataclasses
+
+    if args.table != "iterated" or spec.excitation in ("blwn", "none"):
+        return spec
+    from iso_core.excitation.drive_file import drive_key_for_spec, find_drive, missing_drive_message
+    try:
+        key = drive_key_for_spec(spec)
+    except (ValueError, KeyError) as exc:
+        raise UsageError(str(exc).splitlines()[0]) from None
+    path = find_drive(key, args.drives)
+    if path is None:
+        raise UsageError(missing_drive_message(key, args.drives))
+    return dataclasses.replace(spec, drive_file=str(path))
 
 
 def _resolve_controllers(building: str, names: str | None, directory: str) -> tuple[str, ...]:
@@ -163,6 +183,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             continue
         ns = argparse.Namespace(building="two_story", config=config, excitation="elcentro", pga=0.2,
                                 duration=args.duration, seed=0, dt=0.0005, direction="y", table="drive",
+                                drives="drives",
                                 bearing="nonlinear", command="zero", command_rms=0.5e-3, command_actuators="y",
                                 out=str(run_dir), overwrite=args.overwrite, json=False)
         rc = max(rc, cmd_run(ns))
@@ -202,8 +223,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--dt", type=float, default=0.0005, help="loop period [s] (default 0.0005 = 2 kHz)")
     r.add_argument("--direction", default="y", choices=("y", "xy"), help="unidirectional y or bi-directional")
-    r.add_argument("--table", default="drive", choices=("drive", "bypass"),
-                   help="drive: table model with an uncompensated drive; bypass: idealised table")
+    r.add_argument("--table", default="iterated", choices=("iterated", "drive", "bypass"),
+                   help="iterated (default): the drive isolab iterate found for this record, PGA, specimen and "
+                   "configuration; drive: uncompensated double-integration drive; bypass: idealised table")
+    r.add_argument("--drives", default="drives", help="drive library of isolab iterate (default drives/)")
     r.add_argument("--bearing", default="nonlinear", choices=("nonlinear", "linear"))
     r.add_argument("--command", default="zero", choices=("zero", "blwn"),
                    help="prescribed actuator command: zero, or open-loop BLWN (0-50 Hz)")

@@ -65,8 +65,8 @@ def test_run_broken_at2_exit_2(tmp_path: Path, kind: str, needle: str, capsys: p
 
 def test_run_writes_run_dir_and_refuses_overwrite(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    rc = main(["run", "--config", "zeroed", "--excitation", "elcentro", "--pga", "0.1", "--duration", "1",
-               "--out", str(out), "--json"])
+    rc = main(["run", "--config", "zeroed", "--excitation", "elcentro", "--table", "drive", "--pga", "0.1",
+               "--duration", "1", "--out", str(out), "--json"])
     figures = json.loads(capsys.readouterr().out)
     assert rc == 0 and figures["outcome"] == "completed" and Path(figures["run_dir"]) == out
     assert (out / "run.json").is_file() and (out / "bag" / "metadata.yaml").is_file()
@@ -94,3 +94,13 @@ def test_calibrate_within_10_percent_of_table_7_2(capsys: pytest.CaptureFixture[
         for f, t in zip(fig[key], target, strict=True):
             assert abs(f - t) / t <= 0.10, (key, f, t)
     assert len(fig["eig_passive_hz"]) == 3 and len(fig["eig_zeroed_hz"]) == 3
+
+
+def test_run_record_without_iterated_drive_names_the_iterate_command(tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    rc = main(["run", "--config", "zeroed", "--excitation", "elcentro", "--pga", "0.1", "--drives",
+               str(tmp_path / "drives"), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "isolab iterate" in err and "--config zeroed" in err
+    assert not out.exists()

@@ -32,7 +32,8 @@ def test_design_one_controller_then_run_it(tmp_path: Path, capsys: pytest.Captur
     # closed-loop run by catalogue name
     run = tmp_path / "run"
     assert main(["run", "--config", "active", "--controller", "BA2", "--controllers-dir", str(out),
-                 "--excitation", "elcentro", "--pga", "0.1", "--duration", "1", "--out", str(run), "--json"]) == 0
+                 "--excitation", "elcentro", "--table", "drive", "--pga", "0.1", "--duration", "1", "--out", str(run),
+                 "--json"]) == 0
     info = json.loads((run / "run.json").read_text())
     assert info["controller"][0]["name"] == "BA2" and len(info["controller"][0]["hash"]) == 64
 

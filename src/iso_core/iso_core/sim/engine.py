@@ -79,6 +79,10 @@ class ExperimentSpec:
     controller's u_o = -K xhat is recorded but not applied, SPEC 7)."""
     pre_run_s: float = 0.5
     """Quiet window before the excitation in which the controller measures the DC offsets."""
+    drive_file: str | None = None
+    """Iterated table drive (``isolab iterate``, SPEC 5) played instead of the uncompensated drive
+    (records with table_mode 'drive'); refused if it was found for another run, warned about if it
+    did not converge (:mod:`iso_core.excitation.drive_file`)."""
 
 
 @dataclass
@@ -133,6 +137,8 @@ def prepare(spec: ExperimentSpec) -> PreparedExperiment:
     _check(spec.controller_mode != "open_loop" or spec.command == "blwn",
            "an open-loop (loop gain) test needs the BLWN test command (--command blwn)")
     _check(np.isfinite(spec.pre_run_s) and spec.pre_run_s >= 0, "pre-run window must be >= 0 s")
+    _check(spec.drive_file is None or (spec.excitation not in ("blwn", "none") and spec.table_mode == "drive"),
+           "a drive file plays a record with the table model: use a record excitation and table mode 'drive'")
     bad = [a for a in spec.command_actuators if a not in ACTUATORS]
     _check(not bad, f"unknown actuator(s) {bad}; choose from {', '.join(ACTUATORS)}")
     _check(np.isfinite(spec.command_rms_m) and spec.command_rms_m > 0, "command RMS must be positive")
@@ -159,7 +165,8 @@ def prepare(spec: ExperimentSpec) -> PreparedExperiment:
         from iso_core.excitation.records import load_ground_motion
 
         motion = load_ground_motion(spec.excitation, dt=dt, pga_g=spec.pga_g or 0.1,
-                                    duration_s=spec.duration_s, seed=spec.seed, direction=spec.direction)
+                                    duration_s=spec.duration_s, seed=spec.seed,
+                                    direction="xy" if spec.direction == "xy" else "y")
         target = np.column_stack([motion.ax, motion.ay])
         n = len(target)
         info.update(kind="record", name=motion.name, source=motion.source, substitute=motion.substitute,
@@ -168,12 +175,17 @@ def prepare(spec: ExperimentSpec) -> PreparedExperiment:
             signal, mode = target, "bypass"
             info["table"] = "bypass: achieved acceleration = target (idealised table)"
         elif spec.table_mode == "drive":
-            signal, mode = naive_drive(target, dt), "drive"
+            signal, mode = (naive_drive(target, dt) if spec.drive_file is None else target), "drive"
             info["table"] = "uncompensated drive (double integration, not iterated)"
         else:
             raise ValueError(f"table mode must be 'drive' or 'bypass', got {spec.table_mode!r}")
     _check(n >= 2, "the experiment is shorter than two samples")
     controllers = [_load_controller(path) for path in spec.controllers]
+    if spec.drive_file is not None:
+        from iso_core.excitation.drive_file import drive_for_spec
+        signal, info["drive_file"] = drive_for_spec(spec, target, synthetic=motion.source == "synthetic",
+                                                    controllers=[(c.name, i["hash"]) for c, i in controllers])
+        info["table"] = info["drive_file"]["table"]
     n_pre = int(round(spec.pre_run_s / dt)) if controllers else 0
     if n_pre:
         # quiet pre-run window (offset measurement) in front of the excitation
@@ -257,7 +269,7 @@ class _BagSink:
         self.react(stamp, (f_bs[0], f_bs[1], 0.0), (0.0, 0.0, f_bs[2]))
         if self.cmd is not None:
             self.cmd(stamp, u)
-        if self.xhat is not None and self.u_comp is not None:
+        if self.xhat is not None and self.u_comp is not None and xhat is not None and u_comp is not None:
             self.xhat(stamp, xhat)
             self.u_comp(stamp, u_comp)
 
@@ -407,7 +419,7 @@ def _run_info(prep: PreparedExperiment, dt_ns: int) -> dict[str, Any]:
         "excitation": prep.excitation_info,
         "controller": prep.controller_info,
         "pre_run_steps": prep.estimator.pre_run_steps if prep.estimator is not None else 0,
-        "drive_file": None,
+        "drive_file": prep.excitation_info.get("drive_file"),
         "channels": {"sensors": list(prep.plant.sensor_channels), "truth": list(prep.plant.truth_channels),
                      "commands": list(prep.plant.actuator_names), "table_sensors": list(TABLE_SENSOR_CHANNELS)},
         "specimen": specimen_params,

@@ -103,3 +103,21 @@ def test_bad_input_raises(kwargs: dict, fragment: str) -> None:
 def test_psd_rejects_negative_frequency() -> None:
     with pytest.raises(ExcitationError, match="f_hz"):
         kanai_tajimi_psd([-1.0, 1.0])
+
+
+def test_substitute_processing_band_removes_low_and_high_frequencies() -> None:
+    """The baseline-correction / anti-alias band of substitutes (0.3-20 Hz) leaves no content outside."""
+    import numpy as np
+    from scipy.signal import welch
+
+    from iso_core.excitation.synthetic import kanai_tajimi_motion
+
+    dt = 0.005
+    raw = kanai_tajimi_motion(200.0, dt, envelope=None, seed=3)
+    band = kanai_tajimi_motion(200.0, dt, envelope=None, seed=3, highpass_hz=0.3, lowpass_hz=20.0)
+    f, p_raw = welch(raw, fs=1 / dt, nperseg=8192)
+    _, p_band = welch(band, fs=1 / dt, nperseg=8192)
+    low, mid, high = (f > 0) & (f < 0.08), (f > 2) & (f < 8), f > 40
+    assert np.mean(p_band[low]) < 1e-3 * np.mean(p_raw[low])
+    assert np.mean(p_band[high]) < 1e-3 * np.mean(p_raw[high])
+    assert np.mean(p_band[mid]) == pytest.approx(np.mean(p_raw[mid]), rel=0.05)

@@ -542,7 +542,7 @@ def _synthetic_description(entry: RecordEntry) -> str:
     text = (
         f"seeded synthetic Kanai-Tajimi motion (Eq. 6.15, w_g = {syn.w_g:g} rad/s, zeta_g = {syn.zeta_g:g}; "
         f"{syn.duration_s:g} s, envelope rise {env.t_rise_s:g} s, strong {env.t_strong_s:g} s, "
-        f"decay {env.decay_per_s:g} 1/s"
+        f"decay {env.decay_per_s:g} 1/s, band-passed {SUBSTITUTE_BAND_HZ[0]:g}-{SUBSTITUTE_BAND_HZ[1]:g} Hz"
     )
     if entry.published_pga_g is not None:
         first, second = entry.published_pga_g
@@ -706,6 +706,12 @@ class _Component:
     source: str
 
 
+SUBSTITUTE_BAND_HZ = (0.3, 20.0)
+"""Processing band of the synthetic substitutes [Hz] (assumption, like the 0.1-0.3 Hz high-pass and the
+20-30 Hz low-pass of processed PEER records): without the high-pass their displacement exceeds the
+table stroke at 0.1 g."""
+
+
 def _component_seed(seed: int, key: str, index: int) -> int:
     # stable per (seed, record, component): crc32 is deterministic across runs, unlike hash()
     sequence = np.random.SeedSequence([seed, zlib.crc32(key.encode()), index])
@@ -727,6 +733,8 @@ def _synthetic_components(
             zeta_g=syn.zeta_g,
             pga_g=pga,
             envelope=syn.envelope,
+            highpass_hz=SUBSTITUTE_BAND_HZ[0],
+            lowpass_hz=SUBSTITUTE_BAND_HZ[1],
             seed=_component_seed(seed, entry.key, index),
         )
         label = entry.components[index] if entry.key == "synthetic" else f"synthetic {entry.components[index]}"

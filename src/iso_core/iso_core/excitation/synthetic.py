@@ -166,6 +166,8 @@ def kanai_tajimi_motion(
     pga_g: float | None = None,
     envelope: Envelope | tuple[float, float, float] | None = DEFAULT_ENVELOPE,
     S0: float = 0.1,
+    highpass_hz: float | None = None,
+    lowpass_hz: float | None = None,
     seed: int,
 ) -> Array:
     """Synthetic ground acceleration [m/s^2]: Kanai-Tajimi-filtered white noise times an envelope.
@@ -189,6 +191,13 @@ def kanai_tajimi_motion(
     S0
         One-sided white-noise PSD [(m/s^2)^2/Hz] used when ``pga_g`` is ``None``. The default 0.1 is
         an assumption: a strong-phase RMS of about 0.08 g, peaks of roughly 0.2-0.3 g.
+    highpass_hz
+        Optional zero-phase 4th-order Butterworth high-pass [Hz], the baseline correction every
+        processed record has (the Kanai-Tajimi filter alone passes DC, so the motion's displacement
+        grows without bound); applied after the envelope. None: no correction.
+    lowpass_hz
+        Optional zero-phase 4th-order Butterworth low-pass [Hz], the anti-alias / noise filter of
+        processed records (PEER low-pass corners are typically 20-30 Hz). None: no filter.
     seed
         Seed of ``numpy.random.default_rng``.
 
@@ -212,6 +221,18 @@ def kanai_tajimi_motion(
     a = np.asarray(signal.lfilter(np.ravel(num_d), den_d, noise), dtype=float)
     if env is not None:
         a = a * env(np.arange(n) * step)
+    if highpass_hz is not None:
+        fc = positive_float("highpass_hz", highpass_hz)
+        if fc >= 0.5 / step:
+            raise ExcitationError(f"highpass_hz = {fc} Hz is above the Nyquist frequency")
+        sos = signal.butter(4, fc, btype="highpass", fs=1.0 / step, output="sos")
+        a = np.asarray(signal.sosfiltfilt(sos, a), dtype=float)
+    if lowpass_hz is not None:
+        fl = positive_float("lowpass_hz", lowpass_hz)
+        if fl >= 0.5 / step:
+            raise ExcitationError(f"lowpass_hz = {fl} Hz is above the Nyquist frequency")
+        sos = signal.butter(4, fl, btype="lowpass", fs=1.0 / step, output="sos")
+        a = np.asarray(signal.sosfiltfilt(sos, a), dtype=float)
     if target is not None:
         peak = float(np.max(np.abs(a)))
         if peak == 0.0:

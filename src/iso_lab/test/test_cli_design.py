@@ -59,3 +59,27 @@ def test_design_all_two_story_json(tmp_path: Path, capsys: pytest.CaptureFixture
         assert f["status"] in ("passed", "failed L/S", "not qualified")
     report = (tmp_path / "two_story" / "design_report.md").read_text()
     assert all(f"| {name} |" in report for name in fig)
+
+
+def test_design_on_a_model_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--model designs on a model file (what isolab identify writes); here the physical model's
+    measured channels saved as a model file, so the figures must match the physics design."""
+    from iso_core.analysis.model_io import save_model
+    from iso_core.control.catalogue import design_model
+    physical = design_model("two_story", "y")
+    measured = physical.select(outputs=["acc_base_y", "acc_1F_y", "acc_2F_y", "disp_base_y"], name="saved")
+    model_file = tmp_path / "model.json"
+    save_model(model_file, measured)
+    out = tmp_path / "ctrl"
+    assert main(["design", "--controller", "BA2", "--model", str(model_file), "--out", str(out), "--json"]) == 0
+    fig = json.loads(capsys.readouterr().out)
+    assert fig["design_model"] == str(model_file) and (out / "two_story" / "BA2_id.json").is_file()
+    assert main(["design", "--controller", "BA2", "--out", str(out), "--json"]) == 0
+    ref = json.loads(capsys.readouterr().out)["controllers"]["BA2"]
+    got = fig["controllers"]["BA2_id"]
+    assert got["rms_base_disp_ratio"]["true_disp_base_y"] == pytest.approx(ref["rms_base_disp_ratio"]["true_disp_base_y"],
+                                                                          rel=1e-6)
+    assert got["status"] == ref["status"]
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert main(["design", "--controller", "BA2", "--model", str(bad), "--out", str(out)]) == 2

@@ -183,9 +183,22 @@ def _ratios(e: CatalogueEntry, rms: dict[str, float], ref: dict[str, float]) -> 
 
 
 def design_entry(e: CatalogueEntry, *, r_u_grid: Sequence[float] = R_U_GRID, q_w_grid: Sequence[float] = Q_W_GRID,
-                 on_point: Callable[[SweepPoint], None] | None = None) -> DesignOutcome:
-    """Sweep R_u x Q_w for ``e``, choose by the study's procedure, return the chosen controller."""
-    model = design_model(e.building, e.direction)
+                 on_point: Callable[[SweepPoint], None] | None = None, model: StateSpaceModel | None = None,
+                 name: str | None = None) -> DesignOutcome:
+    """Sweep R_u x Q_w for ``e``, choose by the study's procedure, return the chosen controller.
+
+    ``model`` replaces the physical design model (e.g. an identified model, SPEC 6); the RMS
+    ratios and loop-gain rules are then evaluated on the physical model of the same direction
+    (the "real" plant the controller will meet), as the study evaluated its designs experimentally.
+    ``name`` overrides the controller name stored in the artifact (e.g. ``F1_id``).
+    """
+    physical = design_model(e.building, e.direction)
+    if model is None:
+        model = physical
+    else:
+        missing = [c for c in e.feedback if c not in model.outputs]
+        if missing:
+            raise ControlDesignError(f"model {model.name!r} lacks the feedback channel(s) {missing} of {e.name}")
     evaluation = TWO_STORY_EVALUATION if e.building == "two_story" else SIX_STORY_EVALUATION
     ref_loop = uncontrolled_loop(reference_model(e.building, e.direction))
     ref = rms_responses(ref_loop, evaluation=evaluation)
@@ -196,8 +209,8 @@ def design_entry(e: CatalogueEntry, *, r_u_grid: Sequence[float] = R_U_GRID, q_w
             c = design_h2lqg(model, feedback=e.feedback, regulated=regulated, Q_z=Q_z, R_u=R_u, Q_w=Q_w, R_v=R_v,
                              input_filter=e.input_filter, feedforward=e.feedforward,
                              ground_channels=[e.ground_channel] if e.feedforward else None, dt=DT,
-                             name=e.name, report=False)
-            rep = analyze_controller(c, model, evaluation=evaluation)
+                             name=name or e.name, report=False)
+            rep = analyze_controller(c, physical, evaluation=evaluation)
             c = c.with_report(rep)
             dr, ar, ratio = _ratios(e, rep.rms, ref)
             # two-story: floor accelerations down, base displacement not up (vs zeroed);

@@ -23,6 +23,9 @@ DEFAULT_DIR = "controllers"
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--building", default="two_story", choices=("two_story", "six_story"))
     p.add_argument("--controller", default="all", help="catalogue name (F1, BA2, F_x ...) or 'all' (default)")
+    p.add_argument("--model", default=None,
+                   help="design on this model file (isolab identify) instead of the physical model; artifacts are "
+                   "named <NAME>_id and evaluated on the physical model")
     p.add_argument("--out", default=DEFAULT_DIR, help=f"artifact directory (default {DEFAULT_DIR}/)")
     p.add_argument("--overwrite", action="store_true", help="replace existing artifacts")
     p.add_argument("--json", action="store_true")
@@ -53,8 +56,22 @@ def run(args: argparse.Namespace) -> int:
                    else [entry(args.building, args.controller)])
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    model = None
+    suffix = ""
+    if args.model:
+        from iso_core.analysis.model_io import load_model
+        try:
+            model = load_model(args.model)
+        except ValueError as exc:
+            raise UsageError(str(exc).splitlines()[0]) from None
+        suffix = "_id"
+        directions = {"y" if any(i == "u_y" for i in model.inputs) else "x"}
+        entries = [e for e in entries if e.direction in directions]
+        if not entries:
+            raise UsageError(f"model {args.model} has inputs {list(model.inputs)}: no catalogue controller of "
+                             f"{args.building} uses them")
     out = Path(args.out) / args.building
-    existing = [e.name for e in entries if (out / f"{e.name}.json").exists()]
+    existing = [e.name + suffix for e in entries if (out / f"{e.name}{suffix}.json").exists()]
     if existing and not args.overwrite:
         raise UsageError(f"artifacts exist in {out} for {', '.join(existing)}; pass --overwrite to redesign")
     outcomes = []
@@ -63,26 +80,32 @@ def run(args: argparse.Namespace) -> int:
         from tqdm import tqdm
         progress = tqdm(total=len(entries), desc="design", unit="controller", file=sys.stderr)
     for e in entries:
-        outcome = design_entry(e)
+        try:
+            outcome = design_entry(e, model=model, name=e.name + suffix if suffix else None)
+        except ValueError as exc:
+            raise UsageError(str(exc).splitlines()[0]) from None
         selection = {"procedure": "sweep R_u x Q_w; qualified = " + (
             "RMS floor accelerations reduced, base displacement not increased vs zeroed control"
             if e.building == "two_story" else "base displacement reduced, floor accelerations <= 1.5 x passive"),
             "status": outcome.status, "chosen": outcome.chosen.as_dict(),
             "sweep": [p.as_dict() for p in outcome.sweep], "rms_ratio": outcome.rms_ratio}
-        save_artifact(out / f"{e.name}.json", outcome.controller, overwrite=True, selection=selection)
+        if model is not None:
+            selection["design_model"] = {"file": str(args.model), "name": model.name, "states": model.n_states}
+        save_artifact(out / f"{e.name}{suffix}.json", outcome.controller, overwrite=True, selection=selection)
         outcomes.append(outcome)
         if progress is not None:
             progress.update(1)
     if progress is not None:
         progress.close()
-    report = write_design_report(out, outcomes)
+    report = write_design_report(out / ("identified" if model is not None else ""), outcomes)
     figures = {"building": args.building, "artifacts": str(out), "report": str(report),
-               "controllers": {o.entry.name: _figures(o) for o in outcomes}}
+               "design_model": args.model or "physical",
+               "controllers": {o.entry.name + suffix: _figures(o) for o in outcomes}}
     if args.json:
         print(json.dumps(figures, indent=2))
     else:
         for o in outcomes:
-            f = figures["controllers"][o.entry.name]
+            f = figures["controllers"][o.entry.name + suffix]
             disp = max(f["rms_base_disp_ratio"].values())
             acc = max(f["rms_floor_acc_ratio"].values())
             print(f"{o.entry.name:6} {o.status:14} RMS disp x{disp:.2f} acc x{acc:.2f} vs {f['reference']}; "

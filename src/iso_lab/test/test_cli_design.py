@@ -77,8 +77,8 @@ def test_design_on_a_model_file(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert main(["design", "--controller", "BA2", "--out", str(out), "--json"]) == 0
     ref = json.loads(capsys.readouterr().out)["controllers"]["BA2"]
     got = fig["controllers"]["BA2_id"]
-    assert got["rms_base_disp_ratio"]["true_disp_base_y"] == pytest.approx(ref["rms_base_disp_ratio"]["true_disp_base_y"],
-                                                                          rel=1e-6)
+    key = "true_disp_base_y"
+    assert got["rms_base_disp_ratio"][key] == pytest.approx(ref["rms_base_disp_ratio"][key], rel=1e-6)
     assert got["status"] == ref["status"]
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")

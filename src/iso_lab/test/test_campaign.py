@@ -68,3 +68,21 @@ def test_failed_or_missing_runs_are_reported_as_partial(tmp_path: Path) -> None:
     text = write_campaign_report(tmp_path / "rep", title="t", building="two_story", runs=report_runs,
                                  header=[], assumptions=[]).read_text()
     assert "Runs left out (partial results)" in text and "blwn/zeroed: missing" in text
+
+
+@pytest.mark.slow
+def test_campaign_identification_step(tmp_path: Path) -> None:
+    """Issue 7 step: BLWN runs -> identified model -> <name>_id controllers designed on it."""
+    from iso_lab.campaign_identify import identify_and_design
+    p = dataclasses.replace(programme("two_story", quick=True, engine="inproc"), configs=("passive", "zeroed", "BA2"))
+    _ensure_controllers("two_story", list(p.configs), tmp_path / "controllers", quiet=True)
+    labels, summaries = identify_and_design(p, tmp_path, quiet=True)
+    assert labels == ["BA2_id"]
+    assert summaries[0]["states"] < 6 + 8  # fewer states than the stacked SIMO models (6 + 8)
+    artifact = json.loads((tmp_path / "controllers" / "two_story" / "BA2_id.json").read_text())
+    assert artifact["name"] == "BA2_id" and artifact["model_id"].endswith("identified")
+    runs = plan_runs(dataclasses.replace(p, configs=("zeroed", "BA2_id"), records=("elcentro",),
+                                         record_duration_s=4.0, blwn_duration_s=8.0, loopgain_duration_s=8.0),
+                     tmp_path / "controllers", {})
+    results = execute([r for r in runs if r.group == "record"], tmp_path / "runs", quiet=True)
+    assert all(r["outcome"] == "completed" for r in results)

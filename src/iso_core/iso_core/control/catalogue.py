@@ -38,7 +38,7 @@ from iso_core.model.statespace import StateSpaceModel
 from iso_core.units import G
 
 __all__ = ["CATALOGUE", "CatalogueEntry", "DesignOutcome", "SweepPoint", "catalogue", "design_entry",
-           "design_model", "entry"]
+           "design_model", "entry", "identified_name"]
 
 DT = 0.0005
 R_U_GRID: tuple[float, ...] = (1e4, 1e5, 1e6, 1e7)
@@ -116,6 +116,12 @@ def entry(building: str, name: str) -> CatalogueEntry:
             return e
     names = ", ".join(e.name for e in catalogue(building))
     raise ValueError(f"unknown controller {name!r} for {building}; choose from {names} or 'all'")
+
+
+def identified_name(name: str) -> str:
+    """Name of a catalogue controller designed on an identified model: F1 -> F1_id, F_x -> F_id_x."""
+    group, sep, direction = name.rpartition("_")
+    return f"{group}_id_{direction}" if sep and direction in ("x", "y") else f"{name}_id"
 
 
 def design_model(building: str, direction: str) -> StateSpaceModel:

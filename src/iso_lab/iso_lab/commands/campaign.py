@@ -29,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=1, help="parallel runs (each ROS run in its own domain)")
     p.add_argument("--out", default=None, help="campaign directory (default campaigns/<building>[-quick])")
     p.add_argument("--report-only", action="store_true", help="regenerate the report from existing runs")
+    p.add_argument("--identify", action="store_true",
+                   help="also identify the model from BLWN runs (SPEC 6) and run the controllers designed on it "
+                   "(<name>_id) beside the physics designs")
     p.add_argument("--json", action="store_true")
 
 
@@ -80,6 +83,16 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     artifacts = _ensure_controllers(building, list(prog.configs), out / "controllers", args.json)
+    identified: list[dict[str, Any]] = []
+    if args.identify:
+        import dataclasses
+
+        from iso_lab.campaign_identify import identify_and_design
+        id_labels, identified = identify_and_design(prog, out, quiet=args.json)
+        prog = dataclasses.replace(prog, configs=(*prog.configs, *id_labels))
+        for label in id_labels:
+            names = [f"{label[:-3]}_id_x", f"{label[:-3]}_id_y"] if building == "six_story" else [label]
+            artifacts[label] = [str(out / "controllers" / building / f"{n}.json") for n in names]
     iterations: list[dict[str, Any]] = []
     drives: dict[tuple[str, str, float], str | None] = {}
     try:
@@ -108,6 +121,10 @@ def run(args: argparse.Namespace) -> int:
     header = [*prog.describe(), f"subset: {'quick (representative)' if prog.quick else 'full programme'}",
               "run counts: " + json.dumps(plan_summary(runs)),
               "units: SI (mm, m/s^2, N), with in and g columns where the study used them"]
+    if args.identify:
+        header.append("identified models (SPEC 6) from the campaign's zeroed BLWN runs: " + ", ".join(
+            f"{m.get('direction')}: {m.get('states', '?')} states" for m in identified)
+            + "; controllers <name>_id are designed on them and evaluated beside the physics designs")
     assumptions = [*substitutes, "model assumptions and calibration: docs/ASSUMPTIONS.md",
                    "outputs are the noise-free /plant/truth channels (evaluation channels)"]
     report = write_campaign_report(out / "report", title=f"Active base isolation campaign: {building}"

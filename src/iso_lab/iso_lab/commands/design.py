@@ -49,7 +49,7 @@ def _figures(outcome: Any) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     from iso_core.analysis.design_report import write_design_report
     from iso_core.control.artifact import save_artifact
-    from iso_core.control.catalogue import catalogue, design_entry, entry
+    from iso_core.control.catalogue import catalogue, design_entry, entry, identified_name
     from iso_lab.cli import UsageError
     try:
         entries = (list(catalogue(args.building)) if args.controller == "all"
@@ -57,21 +57,23 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     model = None
-    suffix = ""
     if args.model:
         from iso_core.analysis.model_io import load_model
         try:
             model = load_model(args.model)
         except ValueError as exc:
             raise UsageError(str(exc).splitlines()[0]) from None
-        suffix = "_id"
         directions = {"y" if any(i == "u_y" for i in model.inputs) else "x"}
         entries = [e for e in entries if e.direction in directions]
         if not entries:
             raise UsageError(f"model {args.model} has inputs {list(model.inputs)}: no catalogue controller of "
                              f"{args.building} uses them")
     out = Path(args.out) / args.building
-    existing = [e.name + suffix for e in entries if (out / f"{e.name}{suffix}.json").exists()]
+
+    def stored(e: Any) -> str:
+        return identified_name(e.name) if model is not None else e.name
+
+    existing = [stored(e) for e in entries if (out / f"{stored(e)}.json").exists()]
     if existing and not args.overwrite:
         raise UsageError(f"artifacts exist in {out} for {', '.join(existing)}; pass --overwrite to redesign")
     outcomes = []
@@ -81,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         progress = tqdm(total=len(entries), desc="design", unit="controller", file=sys.stderr)
     for e in entries:
         try:
-            outcome = design_entry(e, model=model, name=e.name + suffix if suffix else None)
+            outcome = design_entry(e, model=model, name=stored(e) if model is not None else None)
         except ValueError as exc:
             raise UsageError(str(exc).splitlines()[0]) from None
         selection = {"procedure": "sweep R_u x Q_w; qualified = " + (
@@ -91,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
             "sweep": [p.as_dict() for p in outcome.sweep], "rms_ratio": outcome.rms_ratio}
         if model is not None:
             selection["design_model"] = {"file": str(args.model), "name": model.name, "states": model.n_states}
-        save_artifact(out / f"{e.name}{suffix}.json", outcome.controller, overwrite=True, selection=selection)
+        save_artifact(out / f"{stored(e)}.json", outcome.controller, overwrite=True, selection=selection)
         outcomes.append(outcome)
         if progress is not None:
             progress.update(1)
@@ -100,12 +102,12 @@ def run(args: argparse.Namespace) -> int:
     report = write_design_report(out / ("identified" if model is not None else ""), outcomes)
     figures = {"building": args.building, "artifacts": str(out), "report": str(report),
                "design_model": args.model or "physical",
-               "controllers": {o.entry.name + suffix: _figures(o) for o in outcomes}}
+               "controllers": {stored(o.entry): _figures(o) for o in outcomes}}
     if args.json:
         print(json.dumps(figures, indent=2))
     else:
         for o in outcomes:
-            f = figures["controllers"][o.entry.name + suffix]
+            f = figures["controllers"][stored(o.entry)]
             disp = max(f["rms_base_disp_ratio"].values())
             acc = max(f["rms_floor_acc_ratio"].values())
             print(f"{o.entry.name:6} {o.status:14} RMS disp x{disp:.2f} acc x{acc:.2f} vs {f['reference']}; "

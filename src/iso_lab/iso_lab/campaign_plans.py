@@ -27,8 +27,15 @@ class Programme:
     loopgain_duration_s: float
     loopgain_rms_m: float
     eval_engine: str
-    """Engine of the evaluation runs (BLWN, records, loop gain): 'ros' or 'inproc'."""
+    """Engine of the record (time-domain evaluation) runs: 'ros' or 'inproc'."""
     quick: bool
+    long_engine: str = ""
+    """Engine of the long BLWN and loop-gain runs ('' = eval_engine). The quick programme runs them
+    in-process, which gives channel data identical to the ROS graph (tested), to fit in 15 minutes."""
+
+    @property
+    def blwn_engine(self) -> str:
+        return self.long_engine or self.eval_engine
 
     def describe(self) -> list[str]:
         return [f"building: {self.building} ({'bi-directional' if self.direction == 'xy' else 'y only'})",
@@ -41,8 +48,12 @@ class Programme:
                 "runs without an iterated drive say so in their notes)",
                 f"loop-gain tests: actuator BLWN {1e3 * self.loopgain_rms_m:g} mm RMS, {self.loopgain_duration_s:g} s "
                 "per active controller (open-loop mode)",
-                "evaluation runs through the " + ("separate-process ROS 2 graph" if self.eval_engine == "ros"
-                                                  else "in-process reference engine")]
+                "record runs through the " + _engine_text(self.eval_engine) + "; ground-BLWN and loop-gain runs "
+                "through the " + _engine_text(self.blwn_engine)]
+
+
+def _engine_text(engine: str) -> str:
+    return "separate-process ROS 2 graph" if engine == "ros" else "in-process reference engine"
 
 
 def programme(building: str, *, quick: bool, engine: str = "ros") -> Programme:
@@ -52,14 +63,14 @@ def programme(building: str, *, quick: bool, engine: str = "ros") -> Programme:
             "passive", "zeroed", *(f"{g}{i}" for g in ("F", "FA", "B", "BA") for i in range(1, 5)))
         return Programme(building, "y", configs, ("elcentro", "kobe"), (0.1,) if quick else (0.05, 0.1, 0.15, 0.2),
                          20.0 if quick else None, 60.0 if quick else 180.0, 0.05, 30.0 if quick else 120.0,
-                         0.5e-3, engine, quick)
+                         0.5e-3, engine, quick, "inproc" if quick else "")
     if building == "six_story":
         configs = ("passive", "zeroed", "F", "FA", "BA")
         records = ("elcentro", "kobe") if quick else ("elcentro", "jiji", "kobe", "northridge_newhall",
                                                       "northridge_sylmar")
         return Programme(building, "xy", configs, records, (0.1,) if quick else (0.05, 0.1, 0.15, 0.2),
                          20.0 if quick else None, 60.0 if quick else 180.0, 0.05, 30.0 if quick else 120.0,
-                         0.5e-3, engine, quick)
+                         0.5e-3, engine, quick, "inproc" if quick else "")
     raise ValueError(f"no campaign programme for building {building!r}; choose two_story or six_story")
 
 
@@ -83,7 +94,7 @@ def plan_runs(p: Programme, controllers_dir: Path,
         ctrl = controller_paths(p, label, controllers_dir)
         spec = ExperimentSpec(building=p.building, config=config_of(label), excitation="blwn", pga_g=p.blwn_pga_g,
                               duration_s=p.blwn_duration_s, direction=p.direction, controllers=ctrl, seed=11)
-        runs.append(CampaignRun(f"blwn/{label}", "blwn", label, spec, p.eval_engine))
+        runs.append(CampaignRun(f"blwn/{label}", "blwn", label, spec, p.blwn_engine))
     for record in p.records:
         for pga in p.pgas_g:
             for label in p.configs:
@@ -105,5 +116,5 @@ def plan_runs(p: Programme, controllers_dir: Path,
                               command_rms_m=p.loopgain_rms_m, command_actuators=actuators,
                               duration_s=p.loopgain_duration_s, controllers=ctrl, controller_mode="open_loop",
                               seed=23)
-        runs.append(CampaignRun(f"loopgain/{label}", "loopgain", label, spec, p.eval_engine))
+        runs.append(CampaignRun(f"loopgain/{label}", "loopgain", label, spec, p.blwn_engine))
     return runs

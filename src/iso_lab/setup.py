@@ -25,7 +25,9 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            'isolab = iso_lab.cli:main'
+            'isolab = iso_lab.cli:main',
+            'recorder = iso_lab.recorder:main',
+            'player = iso_lab.player:main',
         ],
     },
 )

@@ -24,6 +24,8 @@ setup(
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'plant = iso_plant.plant_node:main',
+        ],
     },
 )

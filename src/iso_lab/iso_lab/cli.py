@@ -82,6 +82,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------------------------------- run
 def cmd_run(args: argparse.Namespace) -> int:
     from iso_core.sim.engine import ExperimentSpec, prepare, run_experiment
+    if args.realtime and args.engine != "ros":
+        raise UsageError("--realtime paces the ROS graph: use it with --engine ros")
     controllers = _resolve_controllers(args.building, args.controller, args.controllers_dir)
     if args.config == "active" and not controllers:
         raise UsageError("active control needs a controller: --controller NAME (see isolab controllers)")
@@ -101,9 +103,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             prep = prepare(_with_iterated_drive(spec, args))
     except (ValueError, FileNotFoundError, KeyError) as exc:
         raise UsageError(str(exc).splitlines()[0]) from None
-    result = run_experiment(prep, out, overwrite=args.overwrite, progress=_progress("run", args.json))
+    if args.engine == "ros":
+        from iso_lab.harness import run_ros
+        result = run_ros(prep, out, overwrite=args.overwrite, realtime=args.realtime,
+                         progress=_progress("run (ros)", args.json))
+    else:
+        result = run_experiment(prep, out, overwrite=args.overwrite, progress=_progress("run", args.json))
     figures = {"run_dir": str(result.run_dir), "outcome": result.outcome, "reason": result.reason,
-               "steps": result.steps, "wall_s": round(result.wall_s, 3)}
+               "steps": result.steps, "wall_s": round(result.wall_s, 3), "engine": args.engine}
     _emit(args, figures, f"run {result.outcome}{': ' + result.reason if result.reason else ''}; "
           f"{result.steps} steps in {result.wall_s:.1f} s -> {result.run_dir}")
     return 0 if result.outcome == "completed" else 1
@@ -211,8 +218,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_calibrate)
 
     r = sub.add_parser("run", formatter_class=fmt, help="run one experiment and record it",
-                       description="Run one experiment with the in-process reference engine and write a run "
-                       "directory (bag/ + run.json).\n\nexample: isolab run --building two_story --config "
+                       description="Run one experiment with the in-process reference engine (or, with --engine "
+                       "ros, through the separate-process ROS 2 graph) and write a run directory (bag/ + "
+                       "run.json).\n\nexample: isolab run --building two_story --config "
                        "zeroed --excitation elcentro --pga 0.2 --duration 20 --out runs/elc_zeroed")
     r.add_argument("--building", default="two_story", choices=sorted(SPECIMENS))
     r.add_argument("--config", default="passive", choices=CONFIGS)
@@ -239,6 +247,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--controller-mode", default="active", choices=("active", "open_loop"),
                    help="open_loop: loop-gain test, apply --command blwn and record u_o = -K xhat unapplied")
     r.add_argument("--out", required=True, help="run directory to create")
+    r.add_argument("--engine", default="inproc", choices=("inproc", "ros"),
+                   help="inproc: the in-process reference engine (default); ros: table, plant, estimator, "
+                   "commander and recorder as separate ROS 2 processes (same bag, bit for bit)")
+    r.add_argument("--realtime", action="store_true",
+                   help="with --engine ros: the plant paces steps to wall-clock time and counts missed deadlines")
     r.add_argument("--overwrite", action="store_true")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_run)

@@ -1,0 +1,152 @@
+"""System tests: the separate-process ROS 2 graph (launch-free harness) against the in-process engine.
+
+Every run goes through :func:`iso_lab.harness.run_ros`: recorder, table, plant, commander and
+estimator as separate processes (console scripts, as ``ros2 run`` starts them) in private domains.
+The bags must equal the in-process reference bit for bit on every loop topic (raw CDR bytes and
+log times); faults must end the run aborted with the safe state applied and the bag readable.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+from rosbags.rosbag2 import Reader
+
+from iso_core.analysis.bag_reader import read_bag
+from iso_core.sim.engine import ExperimentSpec, run_experiment
+from iso_core.topics import LOOP_TOPICS
+from iso_lab.harness import GraphProcess, executable, ros_env, run_ros
+from iso_lab.testing import Probe, design_controllers, ros_context, spin_until
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def controllers(tmp_path_factory):
+    out = tmp_path_factory.mktemp("controllers")
+    return {"two_story": design_controllers("two_story", ["F1"], out),
+            "six_story": design_controllers("six_story", ["F_x", "F_y"], out)}
+
+
+def _raw(run_dir: Path) -> dict[str, list[tuple[int, bytes]]]:
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with Reader(run_dir / "bag") as reader:
+        for conn, t, data in reader.messages():
+            out.setdefault(conn.topic, []).append((t, bytes(data)))
+    return out
+
+
+def _assert_identical(ros_dir: Path, ref_dir: Path) -> None:
+    ros, ref = _raw(ros_dir), _raw(ref_dir)
+    loop = sorted(t for t in set(ros) | set(ref) if t in LOOP_TOPICS)
+    assert loop and loop == sorted(t for t in ref if t in LOOP_TOPICS)
+    for name in loop:
+        assert len(ros.get(name, [])) == len(ref[name]), name
+        assert ros[name] == ref[name], f"{name} differs from the in-process run"
+
+
+def _run_both(spec: ExperimentSpec, tmp: Path, name: str) -> tuple[Path, dict]:
+    result = run_ros(spec, tmp / f"{name}_ros")
+    assert result.outcome == "completed", result.reason
+    ref = run_experiment(spec, tmp / f"{name}_inproc")
+    _assert_identical(result.run_dir, ref.run_dir)
+    info = json.loads((result.run_dir / "run.json").read_text())
+    assert info["engine"] == "ros" and info["bag_check"]["ok"] and info["steps"] == ref.steps
+    assert info["counters"] == json.loads((ref.run_dir / "run.json").read_text())["counters"]
+    return result.run_dir, info
+
+
+def test_passive_and_zeroed_runs_in_parallel_equal_the_inproc_runs(tmp_path):
+    specs = {"passive": ExperimentSpec(config="passive", duration_s=2.0, pga_g=0.2),
+             "zeroed": ExperimentSpec(config="zeroed", duration_s=2.0, pga_g=0.2)}
+    with ThreadPoolExecutor(2) as pool:  # two graphs at once: private domains, no crosstalk
+        futures = {n: pool.submit(run_ros, s, tmp_path / f"{n}_ros") for n, s in specs.items()}
+        results = {n: f.result() for n, f in futures.items()}
+    domains = set()
+    for name, spec in specs.items():
+        assert results[name].outcome == "completed", results[name].reason
+        ref = run_experiment(spec, tmp_path / f"{name}_inproc")
+        _assert_identical(results[name].run_dir, ref.run_dir)
+        info = json.loads((results[name].run_dir / "run.json").read_text())
+        nodes = {"recorder", "table", "plant"} | ({"commander"} if name == "zeroed" else set())
+        assert set(info["ros"]["nodes"]) == nodes
+        assert all(n["exit_code"] == 0 for n in info["ros"]["nodes"].values())
+        domains.add(info["ros"]["domain_id"])
+    assert len(domains) == 2
+
+
+def test_active_two_story_run_equals_the_inproc_run_and_replays_offline(tmp_path, controllers):
+    spec = ExperimentSpec(config="active", duration_s=2.0, pga_g=0.2, controllers=controllers["two_story"])
+    run_dir, info = _run_both(spec, tmp_path, "active")
+    assert set(info["ros"]["nodes"]) == {"recorder", "table", "plant", "commander", "estimator"}
+    assert "samples" in info["saturation"]
+    recorded = [d for _, d in _raw(run_dir)["/estimator/state"]]
+    assert len(recorded) == info["steps"]
+    # re-run the estimator offline: the player feeds it the recorded inputs in lock-step
+    with ros_context() as ctx:
+        probe = Probe(ctx, subscribe=["/estimator/state"])
+        env = ros_env(ctx.get_domain_id())
+        procs = [GraphProcess("estimator", [str(executable("iso_estimator", "estimator")), "--ros-args", "-p",
+                                            f"experiment:={run_dir / 'experiment.json'}", "-p", "min_subscribers:=2"],
+                              tmp_path / "est.log"),  # the player's trigger and the probe
+                 GraphProcess("player", [str(executable("iso_lab", "player")), "--ros-args", "-p", f"bag:={run_dir}",
+                                         "-p", "topics:=['/plant/sensors','/table/sensors','/actuators/command']",
+                                         "-p", "trigger:=/estimator/state"], tmp_path / "player.log")]
+        try:
+            for p in procs:
+                p.start(env)
+            done = spin_until(ctx, [probe.node], lambda: probe.count("/estimator/state") >= len(recorded), 120.0)
+        finally:
+            for p in procs:
+                p.stop()
+        assert done, (procs[0].last_line(), procs[1].last_line())
+    assert probe.received["/estimator/state"][:len(recorded)] == recorded  # bit for bit, offline
+
+
+def test_six_story_bidirectional_active_run_equals_the_inproc_run(tmp_path, controllers):
+    spec = ExperimentSpec(building="six_story", config="active", direction="xy", duration_s=2.0, pga_g=0.1,
+                          controllers=controllers["six_story"])
+    run_dir, _ = _run_both(spec, tmp_path, "six")
+    bag = read_bag(run_dir)
+    assert set(bag.topic("/actuators/command").names) == {"x1", "x2", "y"}
+    assert abs(bag.channel("/table/acceleration", "linear.x")).max() > 0  # bi-directional
+
+
+def test_killing_the_commander_aborts_with_safe_state_and_a_readable_bag(tmp_path):
+    spec = ExperimentSpec(config="zeroed", duration_s=5.0)
+
+    def kill_commander(procs):
+        threading.Timer(0.5, lambda: procs["commander"].proc.send_signal(signal.SIGKILL)).start()
+
+    result = run_ros(spec, tmp_path / "fault", timeout_s=2.0, on_started=kill_commander)
+    assert result.outcome == "aborted"
+    assert "no /actuators/command for step" in result.reason and "commander process died (signal 9)" in result.reason
+    assert "\n" not in result.reason
+    info = json.loads((result.run_dir / "run.json").read_text())
+    assert info["outcome"] == "aborted" and info["reason"] == result.reason
+    assert info["ros"]["safe_state"] == "zero command" and info["ros"]["fault_step"] == result.steps
+    assert info["bag_check"]["ok"], info["bag_check"]
+    bag = read_bag(result.run_dir)  # finalised: readable without allow_truncated
+    assert len(bag.topic("/plant/truth")) == result.steps < 10_000
+    assert len(bag.topic("/actuators/command")) >= result.steps - 3
+    aborted = [s for d in bag.diagnostics for s in d.statuses if s.name == "isolab/plant" and s.level == 2]
+    assert aborted and "safe state" in aborted[-1].message
+
+
+def test_cli_ros_engine_realtime_reports_deadlines(tmp_path, capsys):
+    from iso_lab.cli import main
+    out = tmp_path / "rt"
+    rc = main(["run", "--engine", "ros", "--realtime", "--config", "passive", "--duration", "0.5", "--table", "drive",
+               "--out", str(out), "--json"])
+    assert rc == 0, capsys.readouterr()
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["engine"] == "ros" and figures["outcome"] == "completed"
+    info = json.loads((out / "run.json").read_text())
+    assert info["ros"]["realtime"] is True and info["ros"]["missed_deadlines"] >= 0
+    assert info["ros"]["loop_s"] >= 0.45  # paced to wall-clock time
+    assert main(["run", "--engine", "ros", "--out", str(out), "--duration", "0.5"]) == 2  # refuses to overwrite

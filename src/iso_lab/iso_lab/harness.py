@@ -258,7 +258,8 @@ def run_ros(spec: ExperimentSpec | PreparedExperiment, out: Path | str, *, overw
         common = [f"experiment:={spec_path}", "record:=true", f"timeout_s:={float(timeout_s)}",
                   f"startup_timeout_s:={float(startup_timeout_s)}"]
         for name in loop:
-            extra = [f"realtime:={'true' if realtime else 'false'}"] if name == "plant" else []
+            # the plant starts only when the recorder and this harness hear its /diagnostics
+            extra = [f"realtime:={'true' if realtime else 'false'}", "diag_subscribers:=2"] if name == "plant" else []
             procs[name] = _process(name, run_dir, common + extra)
         watcher = _Watcher(domain)
         outcome, reason = "", ""
@@ -269,8 +270,8 @@ def run_ros(spec: ExperimentSpec | PreparedExperiment, out: Path | str, *, overw
                 for p in procs.values():
                     p.start(env)
                 try:
-                    outcome, reason, t_loop, t_end = _follow(watcher, procs, prep, timeout_s, startup_timeout_s,
-                                                             progress, on_started)
+                    outcome, reason, t_loop, t_end = _follow(watcher, procs, prep, run_dir, timeout_s,
+                                                             startup_timeout_s, progress, on_started)
                 except KeyboardInterrupt:
                     outcome, reason = "aborted", "interrupted by the user"
                     t_loop, t_end = watcher.t_loop, time.monotonic()
@@ -278,8 +279,8 @@ def run_ros(spec: ExperimentSpec | PreparedExperiment, out: Path | str, *, overw
             if outcome:
                 watcher.fault(reason)
             deadline = time.monotonic() + 10.0 + 2 * timeout_s
-            while (watcher.state("recorder") != "complete" and procs["recorder"].returncode is None
-                   and time.monotonic() < deadline):
+            while (watcher.state("recorder") != "complete" and not _recorder_complete(run_dir)
+                   and procs["recorder"].returncode is None and time.monotonic() < deadline):
                 watcher.spin(0.05)
         finally:
             cpu = {n: p.cpu_s() for n, p in procs.items()}  # startup included
@@ -310,6 +311,13 @@ def run_ros(spec: ExperimentSpec | PreparedExperiment, out: Path | str, *, overw
                                  "cpu_s": cpu[n]} for n, p in procs.items()}}
     write_run_json(run_dir, info)
     return RunResult(run_dir=run_dir, outcome=outcome, reason=reason, steps=steps, wall_s=loop_s)
+
+
+def _recorder_complete(run_dir: Path) -> bool:
+    try:
+        return bool(read_run_json(run_dir).get("recorder", {}).get("complete"))
+    except (FileNotFoundError, ValueError):
+        return False
 
 
 def _recorded_steps(run_dir: Path) -> int:
@@ -348,8 +356,8 @@ def _process(name: str, run_dir: Path, params: list[str]) -> GraphProcess:
     return GraphProcess(name, argv, run_dir / "logs" / f"{name}.log")
 
 
-def _follow(watcher: _Watcher, procs: dict[str, GraphProcess], prep: PreparedExperiment, timeout_s: float,
-            startup_timeout_s: float, progress: ProgressFn | None,
+def _follow(watcher: _Watcher, procs: dict[str, GraphProcess], prep: PreparedExperiment, run_dir: Path,
+            timeout_s: float, startup_timeout_s: float, progress: ProgressFn | None,
             on_started: Callable[[dict[str, GraphProcess]], None] | None) -> tuple[str, str, float, float]:
     """Wait for the plant's verdict; return a harness-level ``(outcome, reason)`` ('' if none) and times."""
     total = prep.n_steps - 1
@@ -357,6 +365,7 @@ def _follow(watcher: _Watcher, procs: dict[str, GraphProcess], prep: PreparedExp
     t_loop = 0.0
     stall_s = max(30.0, 3 * timeout_s)
     dead: dict[str, float] = {}
+    last_file_check = t0
     while True:
         watcher.spin(0.05)
         now = time.monotonic()
@@ -364,6 +373,10 @@ def _follow(watcher: _Watcher, procs: dict[str, GraphProcess], prep: PreparedExp
         state = plant.get("state", "")
         if state in ("completed", "aborted"):
             return "", "", t_loop or now, now
+        if now - last_file_check > 0.5:  # the recorder's run.json: in case a status got lost
+            last_file_check = now
+            if _recorder_complete(run_dir):
+                return "", "", t_loop or now, now
         if state == "running" and not t_loop:
             t_loop = watcher.t_loop = now
             if on_started is not None:

@@ -367,6 +367,8 @@ class LoopKit:
         self.timeout_s = p.declare("timeout_s", 5.0, "wall-clock timeout on loop inputs [s]", range=(0.001, 3600.0))
         self.startup_timeout_s = p.declare("startup_timeout_s", 60.0, "wall-clock timeout for the graph to "
                                            "connect and the first inputs to arrive [s]", range=(0.1, 3600.0))
+        self.diag_subscribers = p.declare("diag_subscribers", -1, "matched /diagnostics subscribers to wait for; "
+                                          "-1 = the recorder if record", range=(-1, 64), read_only=True)
         self.dt_ns = int(round(self.prep.spec.dt * 1e9))
         self.last = self.prep.n_steps - 1
         self.diag = node.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAG_QOS)
@@ -405,7 +407,7 @@ class LoopKit:
 
     def _need(self, topic: str) -> int:
         if topic == DIAGNOSTICS:
-            return int(self.record)
+            return int(self.record) if self.diag_subscribers < 0 else int(self.diag_subscribers)
         if self.min_subscribers >= 0:
             return int(self.min_subscribers)
         return expected_subscribers(topic, self.prep, record=self.record)

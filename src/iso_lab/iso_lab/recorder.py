@@ -122,6 +122,8 @@ class RecorderNode(Node):
         if caught_up or time.monotonic() - self.t_last > self.quiet_s:
             self.complete = True
             self._update_info()
+            self.info["recorder"]["complete"] = True
+            write_run_json(self.run_dir, self.info)  # also tells the harness without DDS
             msg = DiagnosticArray()
             msg.status = [DiagnosticStatus(level=b"\x00", name="isolab/recorder", message="complete",
                                            values=[KeyValue(key="state", value="complete"),

@@ -306,7 +306,8 @@ def run_ros(spec: ExperimentSpec | PreparedExperiment, out: Path | str, *, overw
                    "rmw": env["RMW_IMPLEMENTATION"], "publication_mode": env["RMW_FASTRTPS_PUBLICATION_MODE"],
                    "startup_s": round((t_loop or t_start) - t_start, 3),
                    "total_s": round(time.monotonic() - t_start, 3),
-                   "steps_per_s": round(steps / loop_s, 1) if loop_s > 0 else None,
+                   "steps_per_s": (round(int(info.get("ros", {}).get("loop_steps", steps)) / loop_s, 1)
+                                   if loop_s > 0 else None),
                    "nodes": {n: {"argv": p.argv, "exit_code": exits[n], "log": str(p.log.relative_to(run_dir)),
                                  "cpu_s": cpu[n]} for n, p in procs.items()}}
     write_run_json(run_dir, info)

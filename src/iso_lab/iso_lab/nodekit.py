@@ -22,7 +22,9 @@ player of ``iso_lab``) stay thin by leaving everything that is not their own ste
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import gc
 import importlib
 import json
 import os
@@ -507,42 +509,56 @@ def spin(node: Node) -> None:
     entries: list[tuple[Any, int, Callable[..., Any], Any, bool]] = []
     ws: Any = None
     gc_handle = sigint.handle
-    try:
-        while context.ok():
-            now = monotonic()
-            if now >= next_slow:
-                slow.spin_once(timeout_sec=0)
-                next_slow = monotonic() + SLOW_PERIOD_S
-                current = list(node.subscriptions)
-                if ws is None or current != subs:
-                    subs = current
-                    ws = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, context.handle)
-                    entries = [(s.handle, s.handle.pointer, s.callback, s.msg_type, s.raw) for s in subs]
-            wait = next_slow - now
-            if poll is not None:
-                asked = poll()
-                if asked is not None and asked < wait:
-                    wait = asked
-            ws.clear_entities()
-            for handle, *_ in entries:
-                ws.add_subscription(handle)
-            ws.add_guard_condition(gc_handle)
-            ws.wait(int(max(wait, 0.0) * 1e9))
-            ready = ws.get_ready_entities("subscription")
-            if not ready:
-                continue
-            for handle, pointer, callback, msg_type, raw in entries:
-                if pointer in ready:
-                    while (taken := handle.take_message(msg_type, raw)) is not None:
-                        callback(taken[0])
-            if batch_s:
-                # not latency critical (recorder): let messages pile up, take them in one go
-                time.sleep(batch_s)
-        raise ExternalShutdownException()
-    finally:
-        sigint.destroy()
-        slow.remove_node(node)
-        slow.shutdown(timeout_sec=0)
+    with contextlib.ExitStack() as in_use:
+        in_use.callback(sigint.destroy)  # runs last
+        # like rclpy's executors: hold the handles, so a SIGINT shutdown never frees them under us
+        in_use.enter_context(context.handle)  # type: ignore[arg-type]
+        in_use.enter_context(gc_handle)
+        try:
+            while context.ok():
+                now = monotonic()
+                if now >= next_slow:
+                    slow.spin_once(timeout_sec=0)
+                    next_slow = monotonic() + SLOW_PERIOD_S
+                    current = list(node.subscriptions)
+                    if ws is None or current != subs:
+                        for sub in current:
+                            if sub not in subs:
+                                in_use.enter_context(sub.handle)
+                        subs = current
+                        ws = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, context.handle)
+                        entries = [(s.handle, s.handle.pointer, s.callback, s.msg_type, s.raw) for s in subs]
+                wait = next_slow - now
+                if poll is not None:
+                    asked = poll()
+                    if asked is not None and asked < wait:
+                        wait = asked
+                ws.clear_entities()
+                for handle, *_ in entries:
+                    ws.add_subscription(handle)
+                ws.add_guard_condition(gc_handle)
+                try:
+                    ws.wait(int(max(wait, 0.0) * 1e9))
+                except Exception:
+                    if not context.ok():  # shut down while waiting
+                        break
+                    raise
+                ready = ws.get_ready_entities("subscription")
+                if not ready:
+                    continue
+                for handle, pointer, callback, msg_type, raw in entries:
+                    if pointer in ready:
+                        while (taken := handle.take_message(msg_type, raw)) is not None:
+                            callback(taken[0])
+                if batch_s:
+                    # not latency critical (recorder): let messages pile up, take them in one go
+                    time.sleep(batch_s)
+            raise ExternalShutdownException()
+        finally:
+            # drop the wait set (it points at the subscriptions) before the node and context go away
+            ws = entries = None  # type: ignore[assignment]
+            slow.remove_node(node)
+            slow.shutdown(timeout_sec=0)
 
 
 def main(factory: Callable[[], Node], prog: str, args: Sequence[str] | None = None) -> int:
@@ -559,6 +575,10 @@ def main(factory: Callable[[], Node], prog: str, args: Sequence[str] | None = No
         print(f"{prog}: error: {str(exc).strip().splitlines()[0]}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    # everything built so far (modules, the prepared experiment) is permanent: keep it out of the
+    # cyclic GC, whose full collections otherwise stall the loop for tens of ms
+    gc.collect()
+    gc.freeze()
     try:
         spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -11,7 +11,8 @@ Two modes:
   or re-run an estimator offline on recorded data
   (``topics:=['/plant/sensors','/table/sensors','/actuators/command'] trigger:=/estimator/state``).
 
-Publishing starts when every publisher has ``min_subscribers`` matched subscriptions.
+Publishing starts when every publisher has ``min_subscribers`` matched subscriptions (default: 1 in
+lock-step mode, so nothing is lost; 0 when paced, like ``ros2 bag play``).
 
     ros2 run iso_lab player --ros-args -p bag:=runs/elc_passive -p rate:=1.0
 """
@@ -46,8 +47,10 @@ class PlayerNode(Node):
         self.lead = p.declare("lead", 1, "lock-step: steps published ahead of the trigger", range=(0, 1000),
                               read_only=True)
         self.rate = p.declare("rate", 1.0, "paced: speed factor (0 = as fast as possible)", range=(0.0, 1000.0))
-        self.min_subscribers = p.declare("min_subscribers", 1, "matched subscribers per topic before playing",
-                                         range=(0, 64), read_only=True)
+        self.min_subscribers = p.declare("min_subscribers", -1, "matched subscribers per topic before playing; "
+                                         "-1 = 1 in lock-step, 0 when paced", range=(-1, 64), read_only=True)
+        if self.min_subscribers < 0:
+            self.min_subscribers = 1 if self.trigger else 0
         if not bag:
             raise nodekit.ConfigError("no bag to play: pass -p bag:=RUN_DIR (a run directory or its bag/)")
         self.messages, self.dt_ns = _load(bag, topics)

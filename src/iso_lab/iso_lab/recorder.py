@@ -139,7 +139,7 @@ class RecorderNode(Node):
                         steps=int(plant.get("step", 0)), counters=json.loads(plant.get("counters", "{}")))
             types: dict[str, Callable[[str], object]] = {
                 "fault_step": int, "safe_state": str, "missed_deadlines": int, "realtime": lambda v: v == "True",
-                "loop_s": float}
+                "loop_s": float, "loop_steps": int}
             for key, cast in types.items():
                 if key in plant:
                     info.setdefault("ros", {})[key] = cast(plant[key])

@@ -70,7 +70,8 @@ def test_player_lock_step_and_paced(tmp_path):
         assert spin_until(ctx, nodes, lambda: probe.count("/table/acceleration") == 3)  # steps up to 2 + lead
         assert probe.received["/table/acceleration"] == [d for _, d in recorded[:3]]
         player.destroy_node()
-        paced = PlayerNode(context=ctx, parameter_overrides=overrides(bag=str(run), topics=["/plant/truth"], rate=0.0))
+        paced = PlayerNode(context=ctx, parameter_overrides=overrides(bag=str(run), topics=["/plant/truth"], rate=0.0,
+                                                                    min_subscribers=1))
         probe2 = Probe(ctx, subscribe=["/plant/truth"])
         assert spin_until(ctx, [paced, probe2.node], lambda: probe2.count("/plant/truth") == len(recorded))
         paced.destroy_node()

@@ -54,18 +54,26 @@ class PlantNode(Node):
         self.k, self.state, self.exit_code = 1, "waiting", 0
         self.missed = 0
         self.diag_every = max(1, int(round(DIAGNOSTICS_PERIOD_S / kit.prep.spec.dt)))
-        self.t_progress = self.t0 = 0.0
+        self.t_progress = self.t0 = self.t_warm = 0.0
+        self.k_warm = 0
         self.create_timer(0.05, self.poll)
 
     def _on_ag(self, data: bytes) -> None:
         self.ag[self.kit.step_of(data)] = nodekit.decode_doubles(data, 6)[:2]
         self.warm[0] = True
+        self._warm()
         self._advance()
 
     def _on_u(self, data: bytes) -> None:
         self.u[self.kit.step_of(data)] = self.dec_u(data)
         self.warm[1] = True
+        self._warm()
         self._advance()
+
+    def _warm(self) -> None:
+        """Every input source has delivered: the loop (and its timing for the benchmark) runs from now."""
+        if all(self.warm) and not self.t_warm:
+            self.t_warm, self.k_warm = time.monotonic(), self.k - 1
 
     def _advance(self) -> None:
         while self.state == "running" and not self.realtime and self._ready(self.k - 1):
@@ -108,7 +116,9 @@ class PlantNode(Node):
 
     def _end(self, outcome: str, reason: str, *, fault_step: int | None = None) -> None:
         self.state, self.exit_code = outcome, 0 if outcome == "completed" else 1
-        extra: dict[str, object] = {"loop_s": round(time.monotonic() - self.t0, 4) if self.t0 else 0.0}
+        t_start = self.t_warm or self.t0
+        extra: dict[str, object] = {"loop_s": round(time.monotonic() - t_start, 4) if t_start else 0.0,
+                                    "loop_steps": self.k - 1 - self.k_warm}
         if fault_step is not None:
             extra.update(fault_step=fault_step, safe_state="zero command")
         self._report(0 if outcome == "completed" else 2, reason or outcome, self.k - 1, **extra)

@@ -3,7 +3,8 @@
 Active H2/LQG runs (catalogue F1 for the two-story building, F_x + F_y bi-directional for the
 six-story one, quick designs) at dt = 0.5 ms through :func:`iso_lab.harness.run_ros`: recorder,
 table, plant, estimator and commander as five processes. Rate = plant steps / plant loop wall
-time (startup excluded); real-time factor = rate x dt. Zeroed runs (no estimator: plant ->
+time, both counted from the first step at which every input had arrived (start-up excluded);
+real-time factor = rate x dt. Zeroed runs (no estimator: plant ->
 commander -> plant) are reported too.
 
 Where the time goes (``ros_loop_breakdown``), from one traced run per building
@@ -127,9 +128,9 @@ def _breakdown(trace: Path, info: dict[str, Any], spec: ExperimentSpec) -> dict[
         for (topic, k), t_out in tx.items():
             if topic != output or k < 10:
                 continue
-            t_in = [rx[role].get((i, k - d)) for i, d in inputs]
-            if None not in t_in:
-                spans.append(t_out - max(t_in))  # type: ignore[type-var]
+            t_in = [rx[role].get((i, k - d), -1) for i, d in inputs]
+            if min(t_in) >= 0:
+                spans.append(t_out - max(t_in))
         node_us[role] = _median_us(spans)
     sensors = sorted(k for topic, k in tx if topic == "/plant/sensors")
     period = [tx[("/plant/sensors", k + 1)] - tx[("/plant/sensors", k)] for k in sensors[10:-10]

@@ -1,6 +1,7 @@
 """Campaign step: table drives by transfer function iteration (SPEC 5), one per configuration,
 record and PGA, found with the in-process engine (identical results to the ROS graph) and kept in
-the campaign's drive library (``drives/``); existing drives are reused."""
+the campaign's drive library (``drives/``); existing drives are reused, and so is the loaded-table
+FRF of a configuration (measured once, ``iterations/frf_cache/``, for all its records)."""
 
 from __future__ import annotations
 
@@ -38,7 +39,8 @@ def ensure_drives(prog: Programme, out: Path, *, quiet: bool = False
             args = ["iterate", "--building", prog.building, "--config", r.spec.config, "--record", r.record,
                     "--pga", f"{r.pga_g:g}", "--direction", prog.direction, "--engine", "inproc",
                     "--drives", str(drives_dir), "--out", str(work), "--overwrite", "--json",
-                    "--max-iter", "5", "--frf-duration", "40" if prog.quick else "60"]
+                    "--max-iter", "5", "--frf-duration", "40" if prog.quick else "60",
+                    "--frf-cache", str(out / "iterations" / "frf_cache")]
             if r.spec.duration_s is not None:
                 args += ["--duration", f"{r.spec.duration_s:g}"]
             if r.label not in ("passive", "zeroed"):

@@ -8,7 +8,11 @@ from pathlib import Path
 from iso_core.sim.engine import ExperimentSpec
 from iso_lab.campaign import CampaignRun
 
-__all__ = ["Programme", "programme"]
+__all__ = ["QUICK_RECORD_S", "Programme", "programme"]
+
+QUICK_RECORD_S = 15.0
+"""Record length of the quick programmes: the 2 s build-up and 10 s strong phase of the substitutes
+and El Centro's main pulses (PGA at 2.1 s) with a few seconds of free vibration after them."""
 
 
 @dataclass(frozen=True)
@@ -62,14 +66,14 @@ def programme(building: str, *, quick: bool, engine: str = "ros") -> Programme:
         configs = ("passive", "zeroed", "F1", "FA4", "B3", "BA2") if quick else (
             "passive", "zeroed", *(f"{g}{i}" for g in ("F", "FA", "B", "BA") for i in range(1, 5)))
         return Programme(building, "y", configs, ("elcentro", "kobe"), (0.1,) if quick else (0.05, 0.1, 0.15, 0.2),
-                         20.0 if quick else None, 60.0 if quick else 180.0, 0.05, 30.0 if quick else 120.0,
+                         QUICK_RECORD_S if quick else None, 60.0 if quick else 180.0, 0.05, 30.0 if quick else 120.0,
                          0.5e-3, engine, quick, "inproc" if quick else "")
     if building == "six_story":
         configs = ("passive", "zeroed", "F", "FA", "BA")
         records = ("elcentro", "kobe") if quick else ("elcentro", "jiji", "kobe", "northridge_newhall",
                                                       "northridge_sylmar")
         return Programme(building, "xy", configs, records, (0.1,) if quick else (0.05, 0.1, 0.15, 0.2),
-                         20.0 if quick else None, 60.0 if quick else 180.0, 0.05, 30.0 if quick else 120.0,
+                         QUICK_RECORD_S if quick else None, 60.0 if quick else 180.0, 0.05, 30.0 if quick else 120.0,
                          0.5e-3, engine, quick, "inproc" if quick else "")
     raise ValueError(f"no campaign programme for building {building!r}; choose two_story or six_story")
 

@@ -114,7 +114,7 @@ def load_spec(path: Path | str) -> ExperimentSpec:
     if not isinstance(data, dict) or set(data) - set(names):
         extra = sorted(set(data) - set(names)) if isinstance(data, dict) else "not an object"
         raise ConfigError(f"{path} is not an ExperimentSpec: unknown keys {extra}")
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
     return ExperimentSpec(**values)
 
 

@@ -131,3 +131,61 @@ def test_non_converged_drive_is_kept_marked_and_warned(tmp_path: Path, capsys: p
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NotConvergedDriveWarning)
         assert "NOT CONVERGED" in prepare(dataclasses.replace(SPEC, drive_file=str(path))).excitation_info["table"]
+
+
+def _run_json(argv: list[str]) -> tuple[int, dict]:
+    import contextlib
+    import io
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(argv)
+    return rc, json.loads(buf.getvalue())
+
+
+def test_frf_cache_reuses_the_measured_frf_for_another_record(converged, tmp_path: Path,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    fixture_tmp, fixture_fig = converged
+    cache = tmp_path / "frf_cache"
+
+    def argv(record: str, out: str) -> list[str]:
+        a = _iterate(tmp_path, "--frf-cache", str(cache))
+        a[a.index("elcentro")] = record
+        a[a.index("--out") + 1] = str(tmp_path / out)
+        return a
+
+    rc, first = _run_json(argv("kobe", "first"))
+    assert rc == 0 and not first["frf_reused"] and (tmp_path / "first" / "frf_run" / "bag").exists()
+    assert len(list(cache.glob("frf_*.npz"))) == 1
+    rc, second = _run_json(argv("elcentro", "second"))
+    assert rc == 0 and second["frf_reused"] and second["frf_run"] == str((tmp_path / "first" / "frf_run").resolve())
+    assert not (tmp_path / "second" / "frf_run").exists()
+    assert "reusing" in capsys.readouterr().err
+    # the reused FRF is exactly what measuring it again gives, and so is the drive found with it
+    with np.load(tmp_path / "second" / "frf.npz") as reused, np.load(fixture_tmp / "it" / "frf.npz") as measured:
+        np.testing.assert_array_equal(reused["H"], measured["H"])
+    np.testing.assert_array_equal(load_drive(Path(second["iteration_drive_file"])).drive,
+                                  load_drive(Path(fixture_fig["drive_file"])).drive)
+    # an unusable cache entry is reported and the FRF measured again
+    next(cache.glob("frf_*.npz")).write_bytes(b"not an npz")
+    rc, third = _run_json(argv("elcentro", "third"))
+    assert rc == 0 and not third["frf_reused"] and (tmp_path / "third" / "frf_run" / "bag").exists()
+    assert "cannot reuse cached FRF" in capsys.readouterr().err
+
+
+def test_frf_spectra_round_trip_and_bad_spectra_are_named() -> None:
+    from iso_core.excitation.iteration import FrfEstimate, IterationError, estimate_frf
+    rng = np.random.default_rng(3)
+    drive = rng.standard_normal((8000, 2)) * 1e-3
+    frf = estimate_frf(drive, drive * 2.0, 0.0005, segment_s=1.0)
+    back = FrfEstimate.from_spectra(frf.spectra())
+    np.testing.assert_array_equal(back.H, frf.H)
+    assert (back.dt, back.inputs, back.segment_s, back.n_averages) == (frf.dt, frf.inputs, frf.segment_s,
+                                                                      frf.n_averages)
+    spectra = frf.spectra()
+    del spectra["S_aa"]
+    with pytest.raises(IterationError, match="lack S_aa"):
+        FrfEstimate.from_spectra(spectra)
+    spectra = frf.spectra()
+    spectra["S_ar"] = spectra["S_ar"][:-1]
+    with pytest.raises(IterationError, match="inconsistent shapes"):
+        FrfEstimate.from_spectra(spectra)

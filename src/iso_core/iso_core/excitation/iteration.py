@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -278,6 +278,32 @@ class FrfEstimate:
         w = float(weight)
         return replace(self, S_rr=self.S_rr + w * other.S_rr, S_ar=self.S_ar + w * other.S_ar,
                        S_aa=self.S_aa + w * other.S_aa, n_averages=self.n_averages + other.n_averages)
+
+    def spectra(self) -> dict[str, Any]:
+        """Every field as arrays for ``numpy.savez`` (the inverse of :meth:`from_spectra`, exact)."""
+        return {"f_hz": self.f_hz, "dt": np.array(self.dt), "inputs": np.array(self.inputs, dtype=np.int64),
+                "segment_s": np.array(self.segment_s), "S_rr": self.S_rr, "S_ar": self.S_ar, "S_aa": self.S_aa,
+                "n_averages": np.array(self.n_averages, dtype=np.int64)}
+
+    @classmethod
+    def from_spectra(cls, arrays: Mapping[str, Any]) -> FrfEstimate:
+        """Rebuild an estimate saved with :meth:`spectra`; missing or inconsistent arrays are an
+        :class:`IterationError` naming the problem."""
+        missing = sorted({"f_hz", "dt", "inputs", "segment_s", "S_rr", "S_ar", "S_aa", "n_averages"} - set(arrays))
+        if missing:
+            raise IterationError(f"FRF spectra lack {', '.join(missing)}")
+        f = np.asarray(arrays["f_hz"], dtype=float)
+        inputs = _axes([int(i) for i in np.asarray(arrays["inputs"]).ravel()])
+        m, k = f.size, len(inputs)
+        S_rr, S_ar = np.asarray(arrays["S_rr"], dtype=complex), np.asarray(arrays["S_ar"], dtype=complex)
+        S_aa = np.asarray(arrays["S_aa"], dtype=float)
+        if S_rr.shape != (m, k, k) or S_ar.shape != (m, 2, k) or S_aa.shape != (m, 2):
+            raise IterationError(f"FRF spectra have inconsistent shapes: f {f.shape}, S_rr {S_rr.shape}, "
+                                 f"S_ar {S_ar.shape}, S_aa {S_aa.shape} for inputs {inputs}")
+        if not (np.all(np.isfinite(S_rr)) and np.all(np.isfinite(S_ar)) and np.all(np.isfinite(S_aa))):
+            raise IterationError("FRF spectra contain NaN or infinite values")
+        return cls(f_hz=f, dt=_dt(float(arrays["dt"])), inputs=inputs, segment_s=float(arrays["segment_s"]),
+                   S_rr=S_rr, S_ar=S_ar, S_aa=S_aa, n_averages=int(arrays["n_averages"]))
 
     def as_arrays(self) -> dict[str, Any]:
         """Arrays for ``numpy.savez``: frequencies, H (complex), coherence."""
@@ -865,7 +891,8 @@ def iterate(target: ArrayLike, frf: FrfEstimate, run: RunFn, *, strokes: ArrayLi
         if s.reestimate:
             frf = frf.accumulate(drive, achieved)
             # same roll-off as before (NaN marks a non-iterated axis, whose value is unused)
-            fixed = tuple(1.0 if math.isnan(v) else v for v in inv.rolloff_hz)
+            rx, ry = (1.0 if math.isnan(v) else v for v in inv.rolloff_hz)
+            fixed = (rx, ry)
             inv = regularised_inverse(frf, t, strokes=stroke, settings=replace(s, rolloff_hz=fixed),
                                       axes=inv.axes, description=description, pga_g=pga_g)
         assert best is not None

@@ -3,7 +3,8 @@
 The whole loop with the specimen on the table, every run recorded:
 
 1. a modified BLWN drive run (SPEC 4) of the same specimen and configuration -> ``OUT/frf_run/``,
-   and the H1 estimate of the drive-to-achieved-acceleration FRF -> ``OUT/frf.npz``;
+   and the H1 estimate of the drive-to-achieved-acceleration FRF -> ``OUT/frf.npz`` (with
+   ``--frf-cache DIR`` an FRF measured by an earlier iteration with the identical FRF run is reused);
 2. the regularised inverse (low-frequency roll-off fitted to the table stroke) and the initial
    drive; then iteration runs ``OUT/iter_00/``, ``OUT/iter_01/`` ... (each a run directory with its
    bag; the drive it played is ``OUT/drives/iter_NN.npz``) with ``D_(i+1) = D_i + gamma H^-1 E_i``
@@ -66,6 +67,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reestimate", action="store_true", help="re-estimate H from every iteration run")
     p.add_argument("--frf-duration", type=float, default=60.0, help="length of the BLWN FRF run [s] (default 60)")
     p.add_argument("--frf-segment", type=float, default=8.0, help="FRF averaging segment [s] (default 8)")
+    p.add_argument("--frf-cache", default=None, metavar="DIR",
+                   help="reuse the loaded-table FRF measured by an earlier iteration with the same FRF run "
+                        "(building, configuration, controllers, BLWN length and seed, PGA, dt, bearing, model) "
+                        "from DIR, or store it there (e.g. one FRF per configuration for several records)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--dt", type=float, default=0.0005, help="loop period [s] (default 0.0005 = 2 kHz)")
     p.add_argument("--bearing", default="nonlinear", choices=("nonlinear", "linear"))
@@ -158,6 +163,36 @@ def _read_run(run_dir: Path, n: int) -> tuple[np.ndarray, np.ndarray]:
     return d[:n], ag[:n]
 
 
+def _frf_identity(frf_spec: Any, segment_s: float, ctrl_sha: list[str], sp_sha: str, tb_sha: str) -> dict[str, Any]:
+    """What determines the measured FRF: the FRF run's spec (controllers by content), averaging, models."""
+    spec = {k: v for k, v in dataclasses.asdict(frf_spec).items() if k != "controllers"}
+    return {"frf_spec": spec, "controllers_sha256": ctrl_sha, "segment_s": segment_s,
+            "specimen_sha256": sp_sha, "table_sha256": tb_sha}
+
+
+def _frf_cache_file(cache: Path, identity: dict[str, Any]) -> Path:
+    import hashlib
+    digest = hashlib.sha256(json.dumps(identity, sort_keys=True, default=list).encode()).hexdigest()
+    return cache / f"frf_{digest[:20]}.npz"
+
+
+def _load_cached_frf(path: Path, identity: dict[str, Any]) -> tuple[Any, str] | None:
+    """The cached estimate and the run it was measured in, or None if ``path`` is absent or unusable."""
+    from iso_core.excitation.iteration import FrfEstimate, IterationError
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        if json.loads(str(arrays.pop("identity"))) != json.loads(json.dumps(identity, default=list)):
+            _log(f"warning: {path} was measured for another FRF run; measuring again")
+            return None
+        return FrfEstimate.from_spectra(arrays), str(arrays.pop("frf_run"))
+    except (OSError, ValueError, KeyError, IterationError) as exc:
+        _log(f"warning: cannot reuse cached FRF {path} ({str(exc).splitlines()[0]}); measuring again")
+        return None
+
+
 def _pga_view(pga: dict[str, float], direction: str) -> float | dict[str, float]:
     return {k: round(v, 5) for k, v in pga.items()} if direction == "xy" else round(pga["y"], 5)
 
@@ -240,22 +275,36 @@ def run(args: argparse.Namespace) -> int:
     # 1. FRF of the loaded table: modified BLWN drive with the specimen mounted (SPEC 4, 5 step 1)
     frf_spec = dataclasses.replace(spec, excitation="blwn", duration_s=args.frf_duration, seed=args.seed + 5)
     prep_frf_n = int(round(args.frf_duration / args.dt))
-    _log(f"FRF run: {args.frf_duration:g} s modified BLWN ({direction}) with {key.describe()} ...")
-    try:
-        d_frf, a_frf = record(frf_spec, out / "frf_run", "FRF")
-    except RuntimeError as exc:
-        _log(f"error: {exc}")
-        return 1
-    frf = estimate_frf(d_frf, a_frf, args.dt, segment_s=args.frf_segment)
+    sp_sha = model_sha256(specimen(args.building), args.bearing)
+    tb_sha = params_sha256(table)
+    ctrl_sha = [c["hash"] for c in (ref.controller_info or [])] if getattr(ref, "controller_info", None) else []
+    identity = _frf_identity(frf_spec, args.frf_segment, ctrl_sha, sp_sha, tb_sha)
+    cache_file = _frf_cache_file(Path(args.frf_cache), identity) if args.frf_cache else None
+    cached = _load_cached_frf(cache_file, identity) if cache_file is not None else None
+    if cached is not None:
+        frf, frf_run = cached
+        _log(f"FRF: reusing {cache_file} (measured in {frf_run})")
+    else:
+        _log(f"FRF run: {args.frf_duration:g} s modified BLWN ({direction}) with {key.describe()} ...")
+        try:
+            d_frf, a_frf = record(frf_spec, out / "frf_run", "FRF")
+        except RuntimeError as exc:
+            _log(f"error: {exc}")
+            return 1
+        frf = estimate_frf(d_frf, a_frf, args.dt, segment_s=args.frf_segment)
+        frf_run = str((out / "frf_run").resolve())
+        if cache_file is not None:
+            cache_file.parent.mkdir(parents=True, exist_ok=True)
+            tmp = cache_file.with_suffix(".part.npz")
+            np.savez_compressed(tmp, identity=np.array(json.dumps(identity, default=list)), frf_run=np.array(frf_run),
+                                **frf.spectra())
+            tmp.replace(cache_file)
     np.savez_compressed(out / "frf.npz", **frf.as_arrays())
 
     # 2.-4. the iteration, every run recorded
     (out / "drives").mkdir()
-    sp_sha = model_sha256(specimen(args.building), args.bearing)
-    tb_sha = params_sha256(table)
-    ctrl_sha = [c["hash"] for c in (ref.controller_info or [])] if getattr(ref, "controller_info", None) else []
     info_common = {"engine": args.engine, "excitation": excitation, "settings": settings.as_dict(),
-                   "controller_sha256": ctrl_sha or None, "frf_run": str((out / "frf_run").resolve())}
+                   "controller_sha256": ctrl_sha or None, "frf_run": frf_run}
 
     def drive_file(drive: np.ndarray, status: str, steps: tuple[IterationStep, ...], index: int | None,
                    achieved: np.ndarray | None, extra: dict[str, Any]) -> DriveFile:
@@ -329,6 +378,8 @@ def run(args: argparse.Namespace) -> int:
         "rolloff_hz": extra["rolloff_hz"],
         "band_hz": inv.band_hz,
         "tol": args.tol,
+        "frf_run": frf_run,
+        "frf_reused": cached is not None,
         "message": result.message,
         "key": key.as_dict(),
         "engine": args.engine,
@@ -483,7 +534,8 @@ def _write_report(out: Path, figures: dict[str, Any], result: Any, frf: Any, mod
         f"floor left by the roll-off and the band limit: {100 * result.error_floor:.2f} %",
         f"- low-frequency roll-off: {_hz(figures['rolloff_hz'])} (x, y; fitted to the stroke +-4 in x, +-2 in y); "
         f"band limit {figures['band_hz']:g} Hz",
-        f"- engine: {figures['engine']}; every iteration is a recorded run (`iter_NN/`); FRF run `frf_run/`",
+        f"- engine: {figures['engine']}; every iteration is a recorded run (`iter_NN/`); FRF run "
+        + (f"`{figures['frf_run']}` (reused from the FRF cache)" if figures["frf_reused"] else "`frf_run/`"),
         f"- drive file: `{figures['drive_file']}`",
         "",
         "The error is the normalised RMS error ||a* - a|| / ||a*|| of the achieved TRUE table acceleration",

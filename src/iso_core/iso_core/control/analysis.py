@@ -32,18 +32,23 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from iso_core.control.errors import ControlDesignError
 from iso_core.control.shaping import KanaiTajimi
+from iso_core.lazy import lazy_module
 from iso_core.model.statespace import StateSpaceModel
 
 if TYPE_CHECKING:
+    import control
+    import scipy.signal as _signal
+
     from iso_core.control.h2lqg import H2LQGController
+else:
+    control = lazy_module("control")
+    _signal = lazy_module("scipy.signal")
 
 __all__ = [
     "SIX_STORY_EVALUATION",
@@ -190,7 +195,7 @@ def stability_margins(controller: H2LQGController, model: StateSpaceModel) -> St
     max_real = float(np.max(np.linalg.eigvals(loop.A).real))
     p = _plant_parts(controller, model)
     n, m = p["B"].shape
-    Ad, Bd, *_ = scipy.signal.cont2discrete((p["A"], p["B"], np.zeros((0, n)), np.zeros((0, m))),
+    Ad, Bd, *_ = _signal.cont2discrete((p["A"], p["B"], np.zeros((0, n)), np.zeros((0, m))),
                                             controller.dt, method="zoh")
     Ak, Bk, Ck, Dk = controller.discrete_matrices()
     fb = controller.plant.feedback_index
@@ -286,7 +291,7 @@ def loop_response(controller: H2LQGController, model: StateSpaceModel, f_hz: Arr
         dt = controller.dt
         z = np.exp(2j * np.pi * f * dt)
         n, m = p["B"].shape
-        Ad, Bd, *_ = scipy.signal.cont2discrete((p["A"], p["B"], np.zeros((0, n)), np.zeros((0, m))), dt,
+        Ad, Bd, *_ = _signal.cont2discrete((p["A"], p["B"], np.zeros((0, n)), np.zeros((0, m))), dt,
                                                 method="zoh")
         # H_yu(z) = Cy (z I - Ad)^-1 Bd + Dy z^-1
         Hyu = _freqresp(Ad, Bd, p["Cy"], np.zeros_like(p["Dy"]), z, dt) + p["Dy"][None] / z[:, None, None]

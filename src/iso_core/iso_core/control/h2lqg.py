@@ -58,20 +58,26 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-import control
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from iso_core.control.analysis import AnalysisReport, analyze_controller, stability_margins
 from iso_core.control.augment import DesignPlant, augment_plant
 from iso_core.control.errors import ControlDesignError
 from iso_core.control.shaping import KanaiTajimi, OutputFilter
+from iso_core.lazy import lazy_module
 from iso_core.model.statespace import StateSpaceModel
 from iso_core.units import IN
+
+if TYPE_CHECKING:
+    import control
+    import scipy.signal as _signal
+else:
+    control = lazy_module("control")
+    _signal = lazy_module("scipy.signal")
 
 __all__ = [
     "DEFAULT_STROKE_LIMIT_M",
@@ -93,8 +99,10 @@ WeightLike = float | ArrayLike | Mapping[str, float]
 DEFAULT_STROKE_LIMIT_M: float = 4.0 * IN
 """Command (stroke) limit of each actuator [m]: the study's +-4 in (SPEC section 2)."""
 
-_RICCATI_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError, control.ControlArgument,
-                   control.ControlSlycot, control.ControlDimension)
+def _riccati_errors() -> tuple[type[BaseException], ...]:
+    """What a failed Riccati solve raises (evaluated only when an exception is being handled)."""
+    return (ValueError, ArithmeticError, np.linalg.LinAlgError, control.ControlArgument, control.ControlSlycot,
+            control.ControlDimension)
 
 
 def _sym(M: Array) -> Array:
@@ -219,7 +227,7 @@ def lqr_gain(plant: DesignPlant, Q_z: Array, R_u: Array) -> tuple[Array, Array]:
     N = Cz.T @ Q_z @ Dz
     try:
         K, P, _ = control.lqr(A, B, Q, R, N)
-    except _RICCATI_ERRORS as exc:
+    except _riccati_errors() as exc:
         raise ControlDesignError(f"LQR Riccati equation (Eq. 6.6) has no stabilizing solution "
                                  f"(is every unstable mode controllable and weighted?): {exc}") from None
     K, P = np.asarray(K, dtype=float), np.asarray(P, dtype=float)
@@ -249,7 +257,7 @@ def kalman_gain(plant: DesignPlant, Q_w: Array, R_v: Array) -> tuple[Array, Arra
         # A M + M A' - (M C' + E N) R^-1 (C M + N' E') + E Q_w E' = 0,  L = (M C' + E N) R^-1
         M, _, LT = control.care(A.T, C.T, _sym(E @ Q_w @ E.T), R, S=E @ N if np.any(N) else None)
         L = LT.T
-    except _RICCATI_ERRORS as exc:
+    except _riccati_errors() as exc:
         raise ControlDesignError(f"Kalman Riccati equation (Eq. 6.9) has no stabilizing solution (is "
                                  f"every unstable or undamped mode seen by the feedback channels?): {exc}"
                                  ) from None
@@ -267,7 +275,7 @@ def _check_hurwitz(A: Array, what: str) -> None:
 def zoh(A: Array, B: Array, dt: float) -> tuple[Array, Array]:
     """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B u`` (``scipy.signal.cont2discrete``)."""
     n, m = B.shape
-    Ad, Bd, *_ = scipy.signal.cont2discrete((A, B, np.zeros((0, n)), np.zeros((0, m))), dt, method="zoh")
+    Ad, Bd, *_ = _signal.cont2discrete((A, B, np.zeros((0, n)), np.zeros((0, m))), dt, method="zoh")
     return np.asarray(Ad, dtype=float), np.asarray(Bd, dtype=float)
 
 
@@ -301,7 +309,7 @@ def discrete_lqr_gain(plant: DesignPlant, Q_z: Array, R_u: Array, dt: float) -> 
     Ad, Bd = zoh(A, B, dt)
     try:
         Kd, _, _ = control.dlqr(Ad, Bd, Qd, Rd, Nd)
-    except _RICCATI_ERRORS as exc:
+    except _riccati_errors() as exc:
         raise ControlDesignError(f"discrete LQR Riccati equation has no stabilizing solution: {exc}"
                                  ) from None
     Kd = np.asarray(Kd, dtype=float)
@@ -341,7 +349,7 @@ def discrete_kalman_gain(Ad: Array, Ed: Array, C: Array, F: Array, Q_w: Array, R
         # predictor Riccati (what control.dlqe solves, plus the cross term Sd):
         # Ad P Ad' - P - (Ad P C' + Sd) Re^-1 (C P Ad' + Sd') + Ed Qw_d Ed' = 0
         P, _, _ = control.dare(Ad.T, C.T, _sym(Ed @ Qw_d @ Ed.T), Rd, S=Sd if np.any(Sd) else None)
-    except _RICCATI_ERRORS as exc:
+    except _riccati_errors() as exc:
         raise ControlDesignError(f"discrete Kalman Riccati equation has no stabilizing solution: {exc}"
                                  ) from None
     P = _sym(np.asarray(P, dtype=float))

@@ -15,12 +15,18 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import ArrayLike, NDArray
+
+from iso_core.lazy import lazy_module
+
+if TYPE_CHECKING:
+    import scipy.signal as _signal
+else:
+    _signal = lazy_module("scipy.signal")
 
 __all__ = ["ButterworthFilter", "KanaiTajimi", "OutputFilter", "block_diag_repeat"]
 
@@ -133,9 +139,9 @@ class ButterworthFilter:
 
     def matrices(self, n_channels: int = 1) -> tuple[Array, Array, Array, Array]:
         """State-space ``(A_out, B_out, C_out, D_out)`` of Eq. 6.3 for ``n_channels`` channels."""
-        z, p, k = scipy.signal.butter(self.order, 2.0 * math.pi * self.cutoff_hz, btype="low",
+        z, p, k = _signal.butter(self.order, 2.0 * math.pi * self.cutoff_hz, btype="low",
                                       analog=True, output="zpk")
-        A1, B1, C1, D1 = (np.real(np.asarray(m, dtype=complex)) for m in scipy.signal.zpk2ss(z, p, k))
+        A1, B1, C1, D1 = (np.real(np.asarray(m, dtype=complex)) for m in _signal.zpk2ss(z, p, k))
         return (block_diag_repeat(A1, n_channels), block_diag_repeat(B1, n_channels),
                 block_diag_repeat(C1, n_channels), block_diag_repeat(D1, n_channels))
 

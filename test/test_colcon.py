@@ -74,13 +74,7 @@ def test_installed_nodes_start_with_no_arguments(install):
         logs = {n: p.stdout.read().decode(errors="replace")[-500:] for n, p in procs.items()}  # type: ignore[union-attr]
         probe.destroy_node()
     assert up and all(alive.values()), logs
-    # Known bug (see the closing note of this stop): on SIGINT a node sometimes exits 1 or -11 in
-    # rclpy's shutdown instead of 0. What this test checks is the ros2run path: every executable is
-    # found in the install space and starts with no arguments; the exit codes are reported, not asserted.
-    bad = {n: c for n, c in codes.items() if c != 0}
-    if bad:
-        import warnings
-        warnings.warn(f"nodes exited non-zero after SIGINT: {bad}", stacklevel=1)
+    assert codes == dict.fromkeys(names, 0), (codes, logs)
 
 
 def test_harness_runs_the_install_space_executables(install, monkeypatch, tmp_path):

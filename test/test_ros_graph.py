@@ -138,6 +138,33 @@ def test_killing_the_commander_aborts_with_safe_state_and_a_readable_bag(tmp_pat
     assert aborted and "safe state" in aborted[-1].message
 
 
+def test_sigint_mid_run_stops_every_node_with_exit_code_0():
+    """SIGINT lands while the nodes are inside their callbacks (publishing): each one must stop as
+    cleanly as when idle (rclpy invalidates the context under the publish: not a crash)."""
+    import subprocess
+    import time
+    nodes = {"table": ("iso_table", "table"), "plant": ("iso_plant", "plant"),
+             "commander": ("iso_controller", "commander")}
+    args = ["--ros-args", "-p", "config:=zeroed", "-p", "duration_s:=120.0"]
+    for attempt in range(3):
+        with ros_context() as ctx:
+            env = ros_env(ctx.get_domain_id())
+            procs = {n: subprocess.Popen([str(executable(*pkg)), *args], env=env, stdout=subprocess.PIPE,
+                                         stderr=subprocess.STDOUT) for n, pkg in nodes.items()}
+            probe = Probe(ctx, subscribe=["/clock"])
+            try:
+                running = spin_until(ctx, [probe.node], lambda p=probe: p.count("/clock") > 200, 120.0)
+            finally:
+                probe.node.destroy_node()
+                time.sleep(0.2 * attempt)
+                for proc in procs.values():
+                    proc.send_signal(signal.SIGINT)
+                codes = {n: proc.wait(30) for n, proc in procs.items()}
+            logs = {n: proc.stdout.read().decode(errors="replace")[-800:] for n, proc in procs.items()}
+        assert running, logs
+        assert codes == dict.fromkeys(nodes, 0), (attempt, codes, logs)
+
+
 def test_cli_ros_engine_realtime_reports_deadlines(tmp_path, capsys):
     from iso_lab.cli import main
     out = tmp_path / "rt"

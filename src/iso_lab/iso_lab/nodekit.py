@@ -546,10 +546,17 @@ def spin(node: Node) -> None:
                 ready = ws.get_ready_entities("subscription")
                 if not ready:
                     continue
-                for handle, pointer, callback, msg_type, raw in entries:
-                    if pointer in ready:
-                        while (taken := handle.take_message(msg_type, raw)) is not None:
-                            callback(taken[0])
+                try:
+                    for handle, pointer, callback, msg_type, raw in entries:
+                        if pointer in ready:
+                            while (taken := handle.take_message(msg_type, raw)) is not None:
+                                callback(taken[0])
+                except Exception:
+                    # SIGINT/SIGTERM shut the context down during a callback: its publish (or the
+                    # next take) fails with "context is invalid". That is a normal stop, not a crash.
+                    if not context.ok():
+                        break
+                    raise
                 if batch_s:
                     # not latency critical (recorder): let messages pile up, take them in one go
                     time.sleep(batch_s)

@@ -82,3 +82,43 @@ def test_topology_of_passive_zeroed_and_active(tmp_path):
     assert nodekit.expected_subscribers("/plant/truth", passive, record=False) == 0
     wrench = cdr.WrenchStampedEncoder("t")(1, (1, 2, 3), (4, 5, 6))
     assert nodekit.decode_doubles(wrench, 6).tolist() == [1, 2, 3, 4, 5, 6]
+
+
+def _spin_with_callback(action) -> BaseException | None:
+    """Spin a node whose subscription callback runs ``action(context, publisher)``; what spin raised."""
+    import threading
+
+    from rclpy.node import Node
+    with ros_context() as ctx:
+        node = Node("spun", context=ctx)
+        pub = node.create_publisher(nodekit.msg_class("rosgraph_msgs/msg/Clock"), "/clock", nodekit.LOOP_QOS)
+        node.create_subscription(nodekit.msg_class("rosgraph_msgs/msg/Clock"), "/clock",
+                                 lambda data: action(ctx, pub), nodekit.LOOP_QOS, raw=True)
+        threading.Timer(0.5, lambda: pub.publish(cdr.encode_clock(1))).start()
+        try:
+            nodekit.spin(node)
+        except BaseException as exc:
+            return exc
+        finally:
+            node.destroy_node()
+    return None
+
+
+def test_spin_treats_a_publish_failing_after_sigint_as_a_clean_stop():
+    """SIGINT during a callback: rclpy shuts the context down, the callback's publish fails; the node
+    must stop as on any SIGINT (ExternalShutdownException -> exit code 0), not crash."""
+    from rclpy.executors import ExternalShutdownException
+
+    def shutdown_then_publish(ctx, pub):
+        ctx.try_shutdown()
+        pub.publish(cdr.encode_clock(2))
+
+    assert isinstance(_spin_with_callback(shutdown_then_publish), ExternalShutdownException)
+
+
+def test_spin_still_raises_a_callback_error_while_running():
+    def fail(ctx, pub):
+        raise ValueError("bad step")
+
+    exc = _spin_with_callback(fail)
+    assert isinstance(exc, ValueError) and str(exc) == "bad step"

@@ -471,3 +471,25 @@ def test_bench_bag_io_figures(tmp_path: Path) -> None:
     for key in ("write_us_per_msg", "encode_us_per_msg", "bytes_per_msg", "read_s", "messages_per_s"):
         assert figures[key] > 0
     assert list(tmp_path.iterdir()) == []
+
+
+def test_raw_writer_stores_serialised_messages_unchanged(tmp_path: Path) -> None:
+    """What the ROS recorder writes: received CDR bytes, log time = header stamp, type from the topic table."""
+    typed, raw = tmp_path / "typed", tmp_path / "raw"
+    with BagWriter(typed) as bag:
+        clock = bag.add_clock()
+        for k in (1, 2, 3):
+            clock(k * 500_000)
+    with BagWriter(raw) as bag:
+        write = bag.raw_writer("/clock")
+        for k in (1, 2, 3):
+            write(k * 500_000, cdr.encode_clock(k * 500_000))
+        assert callable(bag.raw_writer("/clock"))  # a second raw writer reuses the registration
+        with pytest.raises(ValueError, match="registered already"):
+            bag.add_clock()
+
+    def messages(path: Path) -> list[tuple[str, int, bytes]]:
+        with AnyReader([path]) as reader:
+            return [(c.msgtype, t, bytes(d)) for c, t, d in reader.messages()]
+
+    assert messages(raw) == messages(typed) and len(messages(raw)) == 3

@@ -23,22 +23,12 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from iso_core.sim.bag_writer import COMPRESSIONS, DIAGNOSTICS_TOPIC, BagWriter
-from iso_core.sim.engine import _run_info
+from iso_core.sim.engine import run_info
 from iso_core.sim.rundir import prepare_run_dir, write_run_json
 from iso_core.topics import TOPICS
 from iso_lab import nodekit
 
-__all__ = ["RawBagWriter", "RecorderNode", "main"]
-
-
-class RawBagWriter(BagWriter):
-    """:class:`BagWriter` that also takes already-serialised messages (the recorder's raw CDR)."""
-
-    def raw(self, topic_name: str) -> Callable[[int, bytes], None]:
-        """``write(log_time_ns, cdr_bytes)`` for ``topic_name`` (registered on first use)."""
-        connection = self._connections.get(topic_name) or self._connect(topic_name, TOPICS[topic_name].msgtype)
-        write = self._require_open().write
-        return lambda stamp_ns, data: write(connection, stamp_ns, data)
+__all__ = ["RecorderNode", "main"]
 
 
 class RecorderNode(Node):
@@ -61,7 +51,7 @@ class RecorderNode(Node):
         self.run_dir = _run_dir(Path(out or time.strftime("runs/record-%Y%m%d-%H%M%S")), overwrite)
         if spec:
             prep = nodekit.load_prepared(spec)
-            self.info = _run_info(prep, int(round(prep.spec.dt * 1e9)))
+            self.info = run_info(prep, int(round(prep.spec.dt * 1e9)))
             # final statuses to wait for: every loop node that reports one (DDS may deliver them late)
             self.finals = {f"isolab/{n}" for n in nodekit.loop_nodes(prep)}
         else:
@@ -70,7 +60,7 @@ class RecorderNode(Node):
             self.finals = {"isolab/plant"}
         self.info.update(engine="ros", recorder={"topics": topics})
         write_run_json(self.run_dir, self.info)
-        self.bag = RawBagWriter(self.run_dir / "bag", compression=compression)
+        self.bag = BagWriter(self.run_dir / "bag", compression=compression)
         self.bag.open()
         self.counts: dict[str, int] = {}
         self.last_stamp: dict[str, int] = {}
@@ -92,7 +82,7 @@ class RecorderNode(Node):
         def on_message(data: bytes) -> None:
             stamp = nodekit.stamp_of(data)
             if not writers:  # register the topic with its first message (no empty topics in the bag)
-                writers.append(self.bag.raw(name))
+                writers.append(self.bag.raw_writer(name))
                 if not self.counts:
                     self.cpu_start = time.process_time()
             writers[0](stamp, data)

@@ -22,7 +22,7 @@ import numpy as np
 from rclpy.node import Node
 
 from iso_core.sim import cdr
-from iso_core.sim.engine import DIAGNOSTICS_PERIOD_S, DIVERGENCE_DISP
+from iso_core.sim.engine import DIAGNOSTICS_PERIOD_S, divergence_reason
 from iso_lab import nodekit
 
 __all__ = ["PlantNode", "main"]
@@ -96,9 +96,9 @@ class PlantNode(Node):
         self.k, self.t_progress = k + 1, time.monotonic()
         if not check:
             return
-        if not (np.all(np.isfinite(z)) and abs(z[0]) < DIVERGENCE_DISP and abs(z[1]) < DIVERGENCE_DISP):
-            self._end("aborted", f"response diverged at t = {k * self.kit.prep.spec.dt:.4f} s "
-                      "(base displacement beyond 10 in or NaN)")
+        diverged = divergence_reason(z, k, self.kit.prep.spec.dt)
+        if diverged is not None:
+            self._end("aborted", diverged)
         elif k == self.kit.last:
             self._end("completed", "")
         elif k % self.diag_every == 0:

@@ -209,6 +209,13 @@ class BagWriter:
     # topics
     # ------------------------------------------------------------------------------------------
 
+    def raw_writer(self, name: str) -> Callable[[int, bytes], None]:
+        """``write(log_time_ns, cdr_bytes)`` for already-serialised messages of topic ``name``
+        (registered with its type from the topic table on first use; e.g. the ROS recorder)."""
+        connection = self._connections.get(name) or self._connect(name, topic(name).msgtype)
+        write = self._require_open().write
+        return lambda stamp_ns, data: write(connection, stamp_ns, data)
+
     def _connect(self, name: str, msgtype: str) -> Connection:
         """Register topic ``name`` (which must be in the topic table with type ``msgtype``)."""
         writer = self._require_open()

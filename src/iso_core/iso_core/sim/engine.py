@@ -32,13 +32,22 @@ from iso_core.sim.rundir import prepare_run_dir, write_run_json
 from iso_core.sim.table_step import TABLE_SENSOR_CHANNELS, TableStep
 from iso_core.units import IN, G
 
-__all__ = ["ArraySink", "ExperimentSpec", "PreparedExperiment", "RunResult", "prepare", "run_experiment", "simulate"]
+__all__ = ["ArraySink", "ExperimentSpec", "PreparedExperiment", "RunResult", "divergence_reason", "prepare",
+           "run_experiment", "run_info", "simulate"]
 
 Array = NDArray[np.float64]
 ProgressFn = Callable[[int, int], None]
 DIAGNOSTICS_PERIOD_S = 1.0
 DIVERGENCE_DISP = 10.0 * IN
 """Base displacement beyond which a run is aborted as diverged (bearing travel is 7 in)."""
+
+
+def divergence_reason(z: NDArray[np.float64], k: int, dt: float) -> str | None:
+    """Why step ``k`` ends the run as diverged (truth ``z`` non-finite, or a base displacement beyond
+    :data:`DIVERGENCE_DISP`), or None. Used after every step by both engines (same reason text)."""
+    if np.all(np.isfinite(z)) and abs(z[0]) < DIVERGENCE_DISP and abs(z[1]) < DIVERGENCE_DISP:
+        return None
+    return f"response diverged at t = {k * dt:.4f} s (base displacement beyond 10 in or NaN)"
 
 
 @dataclass(frozen=True)
@@ -327,9 +336,9 @@ def _loop(prep: PreparedExperiment, sink: _BagSink | ArraySink, progress: Progre
                 u, xhat, u_comp = prep.commands[k], None, None
             sink.step(stamp, ag, ag_meas, drive, y, z, f_bs, u, xhat, u_comp)
             k_done = k
-            if not (np.all(np.isfinite(z)) and abs(z[0]) < DIVERGENCE_DISP and abs(z[1]) < DIVERGENCE_DISP):
-                outcome = "aborted"
-                reason = f"response diverged at t = {k * sp.dt:.4f} s (base displacement beyond 10 in or NaN)"
+            diverged = divergence_reason(z, k, sp.dt)
+            if diverged is not None:
+                outcome, reason = "aborted", diverged
                 break
             if k % diag_every == 0:
                 sink.diagnostics(stamp, _statuses(prep, "running"))
@@ -358,7 +367,7 @@ def run_experiment(spec: ExperimentSpec | PreparedExperiment, out: Path, *, over
     """Run the lock-step loop (ARCHITECTURE 3) and write the run directory (ARCHITECTURE 5)."""
     prep = spec if isinstance(spec, PreparedExperiment) else prepare(spec)
     run_dir = prepare_run_dir(Path(out), overwrite=overwrite)
-    info = _run_info(prep, int(round(prep.spec.dt * 1e9)))
+    info = run_info(prep, int(round(prep.spec.dt * 1e9)))
     write_run_json(run_dir, info)
     t0 = time.perf_counter()
     with BagWriter(run_dir / "bag") as bag:
@@ -403,7 +412,9 @@ def _table_counters(table: TableStep) -> dict[str, Any]:
     return out
 
 
-def _run_info(prep: PreparedExperiment, dt_ns: int) -> dict[str, Any]:
+def run_info(prep: PreparedExperiment, dt_ns: int) -> dict[str, Any]:
+    """The ``run.json`` fields a run directory starts with (specimen, table, excitation, seeds, dt,
+    engine settings); the recorder of the ROS graph writes the same."""
     sp = prep.spec
     specimen_params = dataclasses.asdict(prep.plant.model.specimen)
     return {

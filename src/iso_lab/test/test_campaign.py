@@ -86,3 +86,30 @@ def test_campaign_identification_step(tmp_path: Path) -> None:
                      tmp_path / "controllers", {})
     results = execute([r for r in runs if r.group == "record"], tmp_path / "runs", quiet=True)
     assert all(r["outcome"] == "completed" for r in results)
+
+
+@pytest.mark.slow
+def test_tiny_six_story_campaign_reports_both_directions_and_responses_vs_pga(tmp_path: Path) -> None:
+    """Bi-directional programme: x and y sections, and peak responses against PGA (SPEC 8)."""
+    p = dataclasses.replace(programme("six_story", quick=True, engine="inproc"), configs=("passive", "zeroed", "F"),
+                            records=("elcentro",), pgas_g=(0.05, 0.1), record_duration_s=4.0, blwn_duration_s=20.0,
+                            loopgain_duration_s=6.0)
+    artifacts = _ensure_controllers("six_story", list(p.configs), tmp_path / "controllers", quiet=True)
+    runs = plan_runs(p, tmp_path / "controllers", {})
+    results = execute(runs, tmp_path / "runs", quiet=True)
+    assert [r["outcome"] for r in results] == ["completed"] * len(runs)
+    report_runs = [ReportRun(r.run_id, r.group, r.label, tmp_path / "runs" / r.run_id, "completed", r.record,
+                             r.pga_g, r.engine, r.notes) for r in runs]
+    text = write_campaign_report(tmp_path / "report", title="six", building="six_story", runs=report_runs,
+                                 header=p.describe(), assumptions=["test"], artifacts=artifacts).read_text()
+    assert "Responses vs PGA" in text and "Ratio tables (active / passive; study layout) (x direction)" in text
+    for name in ("verdict_x.csv", "verdict_y.csv", "bode_x.png", "bode_y.png", "responses_vs_pga.png",
+                 "time_elcentro_0.10g_x.png", "peaks_elcentro_0.05g_y.csv"):
+        assert (tmp_path / "report" / name).stat().st_size > 0, name
+    verdict = (tmp_path / "report" / "verdict_x.csv").read_text().splitlines()
+    assert verdict[0].startswith("controller,direction,") and verdict[1].startswith("F,x,")
+    rows = (tmp_path / "report" / "responses_vs_pga.csv").read_text().splitlines()[1:]
+    passive_x = [r.split(",") for r in rows if r.startswith("elcentro,passive,x,")]
+    assert [float(r[3]) for r in passive_x] == [0.05, 0.1]
+    # a stronger record moves the base further: the table holds real, increasing peaks
+    assert 0 < float(passive_x[0][4]) < float(passive_x[1][4])

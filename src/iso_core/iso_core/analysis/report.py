@@ -277,6 +277,162 @@ def _numerical_loop(artifacts: Sequence[str], building: str) -> tuple[Any, Any, 
 
 
 # ------------------------------------------------------------------------------------------------ report
+# ---------------------------------------------------------------------------------------------- sections
+def _verdict(rep: CampaignReport, comps: Mapping[str, Comparison], controllers: Sequence[str],
+             record_groups: Sequence[str], roof: str, axis: str, suffix: str) -> None:
+    """Worst RMS ratios of roof acceleration and base displacement against zeroed and passive."""
+    rows = []
+    for label in controllers:
+        row: list[Any] = [label]
+        for ref in ("zeroed", "passive"):
+            worst_a: float | None = None
+            worst_d: float | None = None
+            for rid in ["blwn", *record_groups]:
+                comp = comps.get(f"{rid}/{label}")
+                a = _ratio(comp, f"true_acc_{roof}_{axis}", "rms_ratio", ref)
+                d = _ratio(comp, f"true_disp_base_{axis}", "rms_ratio", ref)
+                if a is not None:
+                    worst_a = a if worst_a is None else max(worst_a, a)
+                if d is not None:
+                    worst_d = d if worst_d is None else max(worst_d, d)
+            verdict = "n/a" if worst_a is None or worst_d is None else (
+                "yes" if worst_a < 1.0 and worst_d <= 1.0 else
+                "acc only" if worst_a < 1.0 else "disp only" if worst_d <= 1.0 else "no")
+            row += [worst_a, worst_d, verdict]
+        rows.append(row if not suffix else [row[0], axis, *row[1:]])
+    rep.table(f"verdict{suffix}", ["controller", *(["direction"] if suffix else []), "roof acc / zeroed",
+                                   "base disp / zeroed", "beats zeroed", "roof acc / passive", "base disp / passive",
+                                   "beats passive"], rows)
+
+
+def _frequency_domain(rep: CampaignReport, out: Path, evals: Mapping[str, RunEvaluation], labels: Sequence[str],
+                      levels: Sequence[str], building: str, axis: str, suffix: str, note: str) -> None:
+    rep.heading(f"Frequency domain (ground BLWN){note}")
+    outputs = [f"true_disp_base_{axis}", *(f"true_acc_{lv}_{axis}" for lv in levels if lv in ("base", "1F", "2F",
+                                                                                           "4F", "6F"))]
+    if _bode(out / f"bode{suffix}.png", evals, labels, outputs, axis):
+        rep.figure(f"bode{suffix}.png", f"Bode magnitude, all configurations overlaid{note}")
+    rows = []
+    for label in ("passive", "zeroed"):
+        ev = evals.get(f"blwn/{label}")
+        nf = (ev.natural_frequencies_hz or {}).get(axis, []) if ev is not None else []
+        target = TABLE_7_2[label] if building == "two_story" else (None, None, None)
+        for i in range(3):
+            f = nf[i] if i < len(nf) else None
+            t = target[i]
+            err = None if f is None or t is None else 100 * (f - t) / t
+            rows.append([label, i + 1, f, t, err])
+    rep.table(f"natural_frequencies{suffix}", ["configuration", "mode", "peak-picked [Hz]", "SPEC Table 7.2 [Hz]",
+                                               "error [%]"], rows)
+
+
+def _ratio_tables(rep: CampaignReport, comps: Mapping[str, Comparison], controllers: Sequence[str],
+                  record_groups: Sequence[str], roof: str, ref_main: str, axis: str, suffix: str, note: str) -> None:
+    rep.heading(f"Ratio tables (active / {ref_main}; study layout){note}")
+    groups: dict[str, list[str]] = {}
+    for label in controllers:
+        groups.setdefault(label.rstrip("0123456789").rstrip("_"), []).append(label)
+    header = ["controller", "1st-mode disp", "1st-mode roof acc", "band RMS disp", "band RMS roof acc",
+              "band RMS (KT) roof acc"]
+    for rid in record_groups:
+        short = rid.replace("_", " ")
+        header += [f"{short} peak disp", f"{short} RMS disp", f"{short} peak roof acc", f"{short} RMS roof acc",
+                   f"{short} peak base shear"]
+    for group, members in groups.items():
+        rows = []
+        for label in members:
+            b = comps.get(f"blwn/{label}")
+            row = [label, *(_ratio(b, ch, key, ref_main) for ch, key in (
+                (f"true_disp_base_{axis}", "first_mode_ratio"), (f"true_acc_{roof}_{axis}", "first_mode_ratio"),
+                (f"true_disp_base_{axis}", "band_rms_ratio"), (f"true_acc_{roof}_{axis}", "band_rms_ratio"),
+                (f"true_acc_{roof}_{axis}", "band_rms_kt_ratio")))]
+            for rid in record_groups:
+                c = comps.get(f"{rid}/{label}")
+                row += [_ratio(c, ch, key, ref_main) for ch, key in (
+                    (f"true_disp_base_{axis}", "peak_ratio"), (f"true_disp_base_{axis}", "rms_ratio"),
+                    (f"true_acc_{roof}_{axis}", "peak_ratio"), (f"true_acc_{roof}_{axis}", "rms_ratio"),
+                    (f"shear_1F_{axis}", "peak_ratio"))]
+            rows.append(row)
+        rep.table(f"ratios_{group}{suffix}", header, rows)
+
+
+def _time_domain(rep: CampaignReport, out: Path, runs: Sequence[ReportRun], evals: Mapping[str, RunEvaluation],
+                 labels: Sequence[str], levels: Sequence[str], roof: str, record_groups: Sequence[str], axis: str,
+                 suffix: str, note: str) -> None:
+    rep.heading(f"Time domain (records){note}")
+    for rid in record_groups:
+        rr = [r for r in runs if r.run_id.startswith(rid + "/")]
+        png = f"time_{rid}{suffix}.png"
+        _time_histories(out / png, rr, labels, [f"true_disp_base_{axis}", f"true_acc_{roof}_{axis}"],
+                        f"{rid}: base displacement and roof acceleration{note}")
+        rep.figure(png, f"{rid}: time histories, all configurations{note}")
+        bars = f"peaks_{rid}{suffix}.png"
+        _bars(out / bars, evals, {r.label: r.run_id for r in rr}, levels, axis,
+              f"{rid}: per-floor accelerations{note}")
+        rep.figure(bars, f"{rid}: peak and RMS absolute acceleration per floor{note}")
+        rows = []
+        for r in rr:
+            ev = evals.get(r.run_id)
+            if ev is None:
+                continue
+            d = _channel(ev, f"true_disp_base_{axis}", "peak")
+            a = _channel(ev, f"true_acc_{roof}_{axis}", "peak")
+            ar = _channel(ev, f"true_acc_{roof}_{axis}", "rms")
+            sh = _channel(ev, f"shear_1F_{axis}", "peak")
+            rows.append([r.label, None if d is None else 1e3 * d, None if d is None else d / IN, a,
+                         None if a is None else a / G, ar, sh, r.engine, "; ".join(r.notes)])
+        rep.table(f"peaks_{rid}{suffix}", ["configuration", "peak base disp [mm]", "[in]", "peak roof acc [m/s^2]",
+                                           "[g]", "RMS roof acc [m/s^2]", "peak 1st-story shear [N]", "engine",
+                                           "notes"], rows)
+
+
+def _responses_vs_pga(rep: CampaignReport, out: Path, runs: Sequence[ReportRun], evals: Mapping[str, RunEvaluation],
+                      labels: Sequence[str], roof: str, axes: Sequence[str]) -> None:
+    """Peak base displacement and roof acceleration against the record's PGA, per configuration (SPEC 8)."""
+    points: dict[tuple[str, str, str], list[tuple[float, float | None, float | None]]] = {}
+    for r in runs:
+        ev = evals.get(r.run_id)
+        if r.group != "record" or ev is None or r.record is None or r.pga_g is None:
+            continue
+        for axis in axes:
+            points.setdefault((r.record, r.label, axis), []).append(
+                (r.pga_g, _channel(ev, f"true_disp_base_{axis}", "peak"), _channel(ev, f"true_acc_{roof}_{axis}",
+                                                                                   "peak")))
+    if not points:
+        return
+    records = list(dict.fromkeys(k[0] for k in points))
+    rep.heading("Responses vs PGA (records)")
+    rows = [[rec, label, axis, pga, None if d is None else 1e3 * d, a]
+            for (rec, label, axis), pts in points.items() for pga, d, a in sorted(pts, key=lambda t: t[0])]
+    rep.table("responses_vs_pga", ["record", "configuration", "direction", "PGA [g]", "peak base disp [mm]",
+                                   "peak roof acc [m/s^2]"], rows)
+    plt = _plt()
+    fig, grid = plt.subplots(2 * len(axes), len(records), figsize=(4.5 * len(records), 2.6 * 2 * len(axes)),
+                             squeeze=False)
+    for j, rec in enumerate(records):
+        for i, axis in enumerate(axes):
+            for label in labels:
+                pts = sorted(points.get((rec, label, axis), []), key=lambda t: t[0])
+                if not pts:
+                    continue
+                pga = [p[0] for p in pts]
+                grid[2 * i, j].plot(pga, [np.nan if p[1] is None else 1e3 * p[1] for p in pts], "o-", lw=1,
+                                    label=label)
+                grid[2 * i + 1, j].plot(pga, [np.nan if p[2] is None else p[2] for p in pts], "o-", lw=1,
+                                        label=label)
+            grid[2 * i, j].set_ylabel(f"peak base disp {axis} [mm]", fontsize=8)
+            grid[2 * i + 1, j].set_ylabel(f"peak roof acc {axis} [m/s^2]", fontsize=8)
+        grid[0, j].set_title(rec, fontsize=9)
+        grid[-1, j].set_xlabel("PGA [g]")
+    for ax in grid.ravel():
+        ax.grid(True, lw=0.3)
+    grid[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "responses_vs_pga.png", dpi=80)
+    plt.close(fig)
+    rep.figure("responses_vs_pga.png", "Peak responses against PGA, every record and configuration")
+
+
 def write_campaign_report(out: Path, *, title: str, building: str, runs: Sequence[ReportRun],
                           header: Sequence[str], assumptions: Sequence[str],
                           iterations: Sequence[Mapping[str, Any]] = (),
@@ -285,7 +441,15 @@ def write_campaign_report(out: Path, *, title: str, building: str, runs: Sequenc
     out.mkdir(parents=True, exist_ok=True)
     rep = CampaignReport(title)
     evals, problems = _evaluate(runs)
-    axis = "y"
+    axes = ("x", "y") if building == "six_story" else ("y",)
+
+    def sfx(axis: str) -> str:
+        """Table / figure name suffix of ``axis`` (none for the one-axis programme)."""
+        return f"_{axis}" if len(axes) > 1 else ""
+
+    def note(axis: str) -> str:
+        return f" ({axis} direction)" if len(axes) > 1 else ""
+
     labels = list(dict.fromkeys(r.label for r in runs))
     controllers = [lb for lb in labels if lb not in ("passive", "zeroed")]
     levels = ("base", "1F", "2F") if building == "two_story" else ("base", "1F", "2F", "3F", "4F", "5F", "6F")
@@ -317,103 +481,21 @@ def write_campaign_report(out: Path, *, title: str, building: str, runs: Sequenc
     rep.para("Worst (largest) RMS ratio over the ground-BLWN run and every record run, for the roof acceleration "
              "and the base displacement. A controller beats a reference when its roof-acceleration ratio stays "
              "below 1 and its base-displacement ratio at or below 1 in all of them.")
-    verdict_rows = []
-    for label in controllers:
-        row: list[Any] = [label]
-        for ref in ("zeroed", "passive"):
-            worst_a: float | None = None
-            worst_d: float | None = None
-            for rid in ["blwn", *record_groups]:
-                comp = comps.get(f"{rid}/{label}")
-                a = _ratio(comp, f"true_acc_{roof}_{axis}", "rms_ratio", ref)
-                d = _ratio(comp, f"true_disp_base_{axis}", "rms_ratio", ref)
-                if a is not None:
-                    worst_a = a if worst_a is None else max(worst_a, a)
-                if d is not None:
-                    worst_d = d if worst_d is None else max(worst_d, d)
-            verdict = "n/a" if worst_a is None or worst_d is None else (
-                "yes" if worst_a < 1.0 and worst_d <= 1.0 else
-                "acc only" if worst_a < 1.0 else "disp only" if worst_d <= 1.0 else "no")
-            row += [worst_a, worst_d, verdict]
-        verdict_rows.append(row)
-    rep.table("verdict", ["controller", "roof acc / zeroed", "base disp / zeroed", "beats zeroed",
-                          "roof acc / passive", "base disp / passive", "beats passive"], verdict_rows)
+    for axis in axes:
+        _verdict(rep, comps, controllers, record_groups, roof, axis, sfx(axis))
+    _responses_vs_pga(rep, out, runs, evals, labels, roof, axes)
 
     # ------------------------------------------------------------- frequency domain
-    rep.heading("Frequency domain (ground BLWN)")
-    outputs = [f"true_disp_base_{axis}", *(f"true_acc_{lv}_{axis}" for lv in levels if lv in ("base", "1F", "2F",
-                                                                                           "4F", "6F"))]
-    if _bode(out / "bode.png", evals, labels, outputs, axis):
-        rep.figure("bode.png", "Bode magnitude, all configurations overlaid")
-    freq_rows = []
-    for label in ("passive", "zeroed"):
-        ev = evals.get(f"blwn/{label}")
-        nf = (ev.natural_frequencies_hz or {}).get(axis, []) if ev is not None else []
-        target = TABLE_7_2[label] if building == "two_story" else (None, None, None)
-        for i in range(3):
-            f = nf[i] if i < len(nf) else None
-            t = target[i]
-            err = None if f is None or t is None else 100 * (f - t) / t
-            freq_rows.append([label, i + 1, f, t, err])
-    rep.table("natural_frequencies", ["configuration", "mode", "peak-picked [Hz]", "SPEC Table 7.2 [Hz]",
-                                      "error [%]"], freq_rows)
+    for axis in axes:
+        _frequency_domain(rep, out, evals, labels, levels, building, axis, sfx(axis), note(axis))
 
     # ------------------------------------------------------------- ratio tables (study layout)
-    rep.heading(f"Ratio tables (active / {ref_main}; study layout)")
-    groups: dict[str, list[str]] = {}
-    for label in controllers:
-        groups.setdefault(label.rstrip("0123456789").rstrip("_"), []).append(label)
-    header_cols = ["controller", "1st-mode disp", "1st-mode roof acc", "band RMS disp", "band RMS roof acc",
-                   "band RMS (KT) roof acc"]
-    for rid in record_groups:
-        short = rid.replace("_", " ")
-        header_cols += [f"{short} peak disp", f"{short} RMS disp", f"{short} peak roof acc",
-                        f"{short} RMS roof acc", f"{short} peak base shear"]
-    for group, members in groups.items():
-        rows = []
-        for label in members:
-            b = comps.get(f"blwn/{label}")
-            row = [label,
-                              _ratio(b, f"true_disp_base_{axis}", "first_mode_ratio", ref_main),
-                              _ratio(b, f"true_acc_{roof}_{axis}", "first_mode_ratio", ref_main),
-                              _ratio(b, f"true_disp_base_{axis}", "band_rms_ratio", ref_main),
-                              _ratio(b, f"true_acc_{roof}_{axis}", "band_rms_ratio", ref_main),
-                              _ratio(b, f"true_acc_{roof}_{axis}", "band_rms_kt_ratio", ref_main)]
-            for rid in record_groups:
-                c = comps.get(f"{rid}/{label}")
-                row += [_ratio(c, f"true_disp_base_{axis}", "peak_ratio", ref_main),
-                        _ratio(c, f"true_disp_base_{axis}", "rms_ratio", ref_main),
-                        _ratio(c, f"true_acc_{roof}_{axis}", "peak_ratio", ref_main),
-                        _ratio(c, f"true_acc_{roof}_{axis}", "rms_ratio", ref_main),
-                        _ratio(c, f"shear_1F_{axis}", "peak_ratio", ref_main)]
-            rows.append(row)
-        rep.table(f"ratios_{group}", header_cols, rows)
+    for axis in axes:
+        _ratio_tables(rep, comps, controllers, record_groups, roof, ref_main, axis, sfx(axis), note(axis))
 
     # ------------------------------------------------------------- time domain
-    rep.heading("Time domain (records)")
-    for rid in record_groups:
-        rr = [r for r in runs if r.run_id.startswith(rid + "/")]
-        png = f"time_{rid}.png"
-        _time_histories(out / png, rr, labels, [f"true_disp_base_{axis}", f"true_acc_{roof}_{axis}"],
-                        f"{rid}: base displacement and roof acceleration")
-        rep.figure(png, f"{rid}: time histories, all configurations")
-        bars = f"peaks_{rid}.png"
-        _bars(out / bars, evals, {r.label: r.run_id for r in rr}, levels, axis, f"{rid}: per-floor accelerations")
-        rep.figure(bars, f"{rid}: peak and RMS absolute acceleration per floor")
-        rows = []
-        for r in rr:
-            ev = evals.get(r.run_id)
-            if ev is None:
-                continue
-            d = _channel(ev, f"true_disp_base_{axis}", "peak")
-            a = _channel(ev, f"true_acc_{roof}_{axis}", "peak")
-            ar = _channel(ev, f"true_acc_{roof}_{axis}", "rms")
-            s = _channel(ev, f"shear_1F_{axis}", "peak")
-            rows.append([r.label, None if d is None else 1e3 * d, None if d is None else d / IN, a,
-                         None if a is None else a / G, ar, s, r.engine, "; ".join(r.notes)])
-        rep.table(f"peaks_{rid}", ["configuration", "peak base disp [mm]", "[in]", "peak roof acc [m/s^2]",
-                                   "[g]", "RMS roof acc [m/s^2]", "peak 1st-story shear [N]", "engine", "notes"],
-                  rows)
+    for axis in axes:
+        _time_domain(rep, out, runs, evals, labels, levels, roof, record_groups, axis, sfx(axis), note(axis))
 
     # ------------------------------------------------------------- loop gain
     lg_runs = [r for r in runs if r.group == "loopgain" and r.run_id in evals]

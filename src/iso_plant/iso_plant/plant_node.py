@@ -116,9 +116,11 @@ class PlantNode(Node):
 
     def _end(self, outcome: str, reason: str, *, fault_step: int | None = None) -> None:
         self.state, self.exit_code = outcome, 0 if outcome == "completed" else 1
-        t_start = self.t_warm or self.t0
+        # lock-step: timed from the first step with every input in (start-up excluded); paced: from
+        # the start of the wall clock the steps are paced to
+        t_start, k_start = (self.t0, 0) if self.realtime or not self.t_warm else (self.t_warm, self.k_warm)
         extra: dict[str, object] = {"loop_s": round(time.monotonic() - t_start, 4) if t_start else 0.0,
-                                    "loop_steps": self.k - 1 - self.k_warm}
+                                    "loop_steps": self.k - 1 - k_start}
         if fault_step is not None:
             extra.update(fault_step=fault_step, safe_state="zero command")
         self._report(0 if outcome == "completed" else 2, reason or outcome, self.k - 1, **extra)

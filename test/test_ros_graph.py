@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import json
 import signal
+import subprocess
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -141,8 +143,6 @@ def test_killing_the_commander_aborts_with_safe_state_and_a_readable_bag(tmp_pat
 def test_sigint_mid_run_stops_every_node_with_exit_code_0():
     """SIGINT lands while the nodes are inside their callbacks (publishing): each one must stop as
     cleanly as when idle (rclpy invalidates the context under the publish: not a crash)."""
-    import subprocess
-    import time
     nodes = {"table": ("iso_table", "table"), "plant": ("iso_plant", "plant"),
              "commander": ("iso_controller", "commander")}
     args = ["--ros-args", "-p", "config:=zeroed", "-p", "duration_s:=120.0"]

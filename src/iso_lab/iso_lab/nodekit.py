@@ -539,24 +539,19 @@ def spin(node: Node) -> None:
                 ws.add_guard_condition(gc_handle)
                 try:
                     ws.wait(int(max(wait, 0.0) * 1e9))
-                except Exception:
-                    if not context.ok():  # shut down while waiting
-                        break
-                    raise
-                ready = ws.get_ready_entities("subscription")
-                if not ready:
-                    continue
-                try:
+                    ready = ws.get_ready_entities("subscription")
                     for handle, pointer, callback, msg_type, raw in entries:
                         if pointer in ready:
                             while (taken := handle.take_message(msg_type, raw)) is not None:
                                 callback(taken[0])
                 except Exception:
-                    # SIGINT/SIGTERM shut the context down during a callback: its publish (or the
-                    # next take) fails with "context is invalid". That is a normal stop, not a crash.
+                    # SIGINT/SIGTERM shut the context down while waiting or inside a callback (its
+                    # publish, or the next take, fails with "context is invalid"): a normal stop.
                     if not context.ok():
                         break
                     raise
+                if not ready:
+                    continue
                 if batch_s:
                     # not latency critical (recorder): let messages pile up, take them in one go
                     time.sleep(batch_s)

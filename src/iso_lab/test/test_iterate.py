@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import json
 import warnings
 from pathlib import Path
@@ -30,16 +32,20 @@ def test_help_has_an_example(capsys: pytest.CaptureFixture[str]) -> None:
     assert "example: isolab iterate" in capsys.readouterr().out
 
 
+def _run_json(argv: list[str]) -> tuple[int, dict]:
+    """Exit code and the --json figures of an ``isolab`` call."""
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(argv)
+    return rc, json.loads(buf.getvalue())
+
+
 @pytest.fixture(scope="module")
 def converged(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     tmp = tmp_path_factory.mktemp("iterate")
-    import contextlib
-    import io
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        rc = main(_iterate(tmp))
+    rc, figures = _run_json(_iterate(tmp))
     assert rc == 0
-    return tmp, json.loads(buf.getvalue())
+    return tmp, figures
 
 
 def test_iterate_writes_runs_drive_library_and_report(converged) -> None:
@@ -131,15 +137,6 @@ def test_non_converged_drive_is_kept_marked_and_warned(tmp_path: Path, capsys: p
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NotConvergedDriveWarning)
         assert "NOT CONVERGED" in prepare(dataclasses.replace(SPEC, drive_file=str(path))).excitation_info["table"]
-
-
-def _run_json(argv: list[str]) -> tuple[int, dict]:
-    import contextlib
-    import io
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        rc = main(argv)
-    return rc, json.loads(buf.getvalue())
 
 
 def test_frf_cache_reuses_the_measured_frf_for_another_record(converged, tmp_path: Path,

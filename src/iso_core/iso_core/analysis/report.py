@@ -283,7 +283,7 @@ def _verdict(rep: CampaignReport, comps: Mapping[str, Comparison], controllers: 
     """Worst RMS ratios of roof acceleration and base displacement against zeroed and passive."""
     rows = []
     for label in controllers:
-        row: list[Any] = [label]
+        row: list[Any] = [label, axis] if suffix else [label]
         for ref in ("zeroed", "passive"):
             worst_a: float | None = None
             worst_d: float | None = None
@@ -299,7 +299,7 @@ def _verdict(rep: CampaignReport, comps: Mapping[str, Comparison], controllers: 
                 "yes" if worst_a < 1.0 and worst_d <= 1.0 else
                 "acc only" if worst_a < 1.0 else "disp only" if worst_d <= 1.0 else "no")
             row += [worst_a, worst_d, verdict]
-        rows.append(row if not suffix else [row[0], axis, *row[1:]])
+        rows.append(row)
     rep.table(f"verdict{suffix}", ["controller", *(["direction"] if suffix else []), "roof acc / zeroed",
                                    "base disp / zeroed", "beats zeroed", "roof acc / passive", "base disp / passive",
                                    "beats passive"], rows)

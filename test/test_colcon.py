@@ -54,6 +54,11 @@ def test_ros2run_finds_every_executable_in_the_install_space(install, monkeypatc
     for package, name in (("iso_table", "table"), ("iso_plant", "plant"), ("iso_estimator", "estimator"),
                           ("iso_controller", "commander")):
         assert (Path(get_package_share_directory(package)) / "config" / f"{name}.yaml").is_file()
+    # the Fast DDS profile: in share/ and next to the installed nodekit, which loads it
+    assert (Path(get_package_share_directory("iso_lab")) / "fastdds_profile.xml").is_file()
+    found = subprocess.run([sys.executable, "-c", "from iso_lab import nodekit; print(nodekit.FASTDDS_PROFILE)"],
+                           env={**os.environ, **env}, capture_output=True, text=True, check=True).stdout.strip()
+    assert prefix in Path(found).parents and Path(found).is_file(), found
 
 
 def test_installed_nodes_start_with_no_arguments(install):

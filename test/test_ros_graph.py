@@ -9,6 +9,7 @@ log times); faults must end the run aborted with the safe state applied and the 
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import threading
@@ -22,7 +23,7 @@ from rosbags.rosbag2 import Reader
 from iso_core.analysis.bag_reader import read_bag
 from iso_core.sim.engine import ExperimentSpec, run_experiment
 from iso_core.topics import LOOP_TOPICS
-from iso_lab.harness import GraphProcess, executable, ros_env, run_ros
+from iso_lab.harness import CRITICAL_PATH_PRIORITIES, GraphProcess, executable, fifo_permitted, ros_env, run_ros
 from iso_lab.testing import Probe, design_controllers, ros_context, spin_until
 
 pytestmark = pytest.mark.slow
@@ -86,6 +87,10 @@ def test_active_two_story_run_equals_the_inproc_run_and_replays_offline(tmp_path
     spec = ExperimentSpec(config="active", duration_s=2.0, pga_g=0.2, controllers=controllers["two_story"])
     run_dir, info = _run_both(spec, tmp_path, "active")
     assert set(info["ros"]["nodes"]) == {"recorder", "table", "plant", "commander", "estimator"}
+    # default scheduling: the critical path under SCHED_FIFO when permitted (the data above are unchanged)
+    fifo = {n: f"SCHED_FIFO {p}" for n, p in CRITICAL_PATH_PRIORITIES.items()}
+    assert info["ros"]["scheduling"] == {**(fifo if fifo_permitted() else dict.fromkeys(fifo, "normal")),
+                                         "table": "normal"}
     assert "samples" in info["saturation"]
     recorded = [d for _, d in _raw(run_dir)["/estimator/state"]]
     assert len(recorded) == info["steps"]
@@ -117,6 +122,30 @@ def test_six_story_bidirectional_active_run_equals_the_inproc_run(tmp_path, cont
     bag = read_bag(run_dir)
     assert set(bag.topic("/actuators/command").names) == {"x1", "x2", "y"}
     assert abs(bag.channel("/table/acceleration", "linear.x")).max() > 0  # bi-directional
+
+
+def test_sched_fifo_on_the_critical_path_reaches_every_thread_and_never_changes_the_data(tmp_path):
+    spec = ExperimentSpec(config="zeroed", duration_s=1.0, pga_g=0.2)
+    policies: dict[str, set[int]] = {}
+
+    def look(procs: dict[str, GraphProcess]) -> None:
+        for name, p in procs.items():
+            assert p.proc is not None
+            policies[name] = {os.sched_getscheduler(int(t)) for t in os.listdir(f"/proc/{p.proc.pid}/task")}
+
+    fifo = run_ros(spec, tmp_path / "fifo", rt=True, on_started=look)
+    normal = run_ros(spec, tmp_path / "normal", rt=False)
+    assert fifo.outcome == normal.outcome == "completed", (fifo.reason, normal.reason)
+    _assert_identical(fifo.run_dir, normal.run_dir)
+    got = {n: json.loads((r.run_dir / "run.json").read_text())["ros"]["scheduling"]
+           for n, r in (("fifo", fifo), ("normal", normal))}
+    assert got["normal"] == {"plant": "normal", "commander": "normal", "table": "normal"}
+    if fifo_permitted():
+        assert got["fifo"] == {"plant": "SCHED_FIFO 30", "commander": "SCHED_FIFO 25", "table": "normal"}
+        assert policies["plant"] == policies["commander"] == {os.SCHED_FIFO}
+        assert policies["table"] == policies["recorder"] == {os.SCHED_OTHER}
+    else:  # refused: the run still completes, and run.json says why
+        assert got["fifo"]["plant"].startswith("normal (SCHED_FIFO 30 refused: ")
 
 
 def test_killing_the_commander_aborts_with_safe_state_and_a_readable_bag(tmp_path):

@@ -105,7 +105,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc).splitlines()[0]) from None
     if args.engine == "ros":
         from iso_lab.harness import run_ros
-        result = run_ros(prep, out, overwrite=args.overwrite, realtime=args.realtime,
+        rt = {"auto": None, "fifo": True, "normal": False}[args.scheduling]
+        result = run_ros(prep, out, overwrite=args.overwrite, realtime=args.realtime, rt=rt,
                          progress=_progress("run (ros)", args.json))
     else:
         result = run_experiment(prep, out, overwrite=args.overwrite, progress=_progress("run", args.json))
@@ -252,6 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "commander and recorder as separate ROS 2 processes (same bag, bit for bit)")
     r.add_argument("--realtime", action="store_true",
                    help="with --engine ros: the plant paces steps to wall-clock time and counts missed deadlines")
+    r.add_argument("--scheduling", default="auto", choices=("auto", "fifo", "normal"),
+                   help="with --engine ros: fifo runs plant, commander and estimator under SCHED_FIFO 30/25/20 "
+                   "(needs root or an rtprio limit; refused, a node runs normally and run.json says so); auto: "
+                   "fifo when permitted; normal: never. Never changes the data, only the speed")
     r.add_argument("--overwrite", action="store_true")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_run)

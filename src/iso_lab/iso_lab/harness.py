@@ -9,6 +9,13 @@ SIGINT, checks the bag (every step of every loop topic present) and writes the s
 directory as :func:`iso_core.sim.engine.run_experiment` (``bag/`` + ``run.json``, engine ``ros``),
 plus ``experiment.json`` (what the nodes read) and ``logs/<node>.log``.
 
+Speed: the nodes load isolab's Fast DDS profile (:data:`iso_lab.nodekit.FASTDDS_PROFILE`), and
+when this process may use real-time scheduling (root, or an ``RLIMIT_RTPRIO`` high enough) the
+critical path plant -> estimator -> commander runs under ``SCHED_FIFO``
+(:data:`CRITICAL_PATH_PRIORITIES`); the table and the recorder keep normal scheduling (the
+profile's deep shared-memory queues let the recorder lag without losing samples). What every node
+got is in ``run.json`` (``ros.scheduling``); it never changes the data.
+
 How the nodes learn the experiment: the harness writes ``dataclasses.asdict(ExperimentSpec)`` to
 ``experiment.json`` and passes ``experiment:=<path>``; every node calls
 :func:`iso_core.sim.engine.prepare` on it and uses its part (table, plant, commands, estimator,
@@ -20,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import resource
 import shutil
 import signal
 import subprocess
@@ -35,13 +43,18 @@ from iso_core.sim.engine import ExperimentSpec, PreparedExperiment, RunResult, p
 from iso_core.sim.rundir import prepare_run_dir, read_run_json, write_run_json
 from iso_lab import nodekit
 
-__all__ = ["NODE_PACKAGES", "GraphProcess", "check_bag", "executable", "reserve_domain", "ros_env", "run_ros"]
+__all__ = ["CRITICAL_PATH_PRIORITIES", "NODE_PACKAGES", "GraphProcess", "check_bag", "executable", "fifo_permitted",
+           "reserve_domain", "ros_env", "run_ros"]
 
 NODE_PACKAGES = {"table": ("iso_table", "table"), "plant": ("iso_plant", "plant"),
                  "estimator": ("iso_estimator", "estimator"), "commander": ("iso_controller", "commander"),
                  "recorder": ("iso_lab", "recorder"), "player": ("iso_lab", "player")}
 """Node name -> (ament package, executable), as ``ros2 run PACKAGE EXECUTABLE``."""
 DOMAIN_RANGE = range(1, 102)
+CRITICAL_PATH_PRIORITIES = {"plant": 30, "commander": 25, "estimator": 20}
+"""``SCHED_FIFO`` priorities with real-time scheduling: the plant first, then the commander, the
+estimator (which also wakes for the table's sensors and the applied command) last; the best of
+the orders measured (docs/ROS.md, "Speed"). Table and recorder: normal scheduling."""
 ProgressFn = Callable[[int, int], None]
 
 
@@ -98,9 +111,16 @@ def ros_env(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     # publish from the calling thread: about 3x less latency per hop than the asynchronous default
     env.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    nodekit.use_fastdds_profile(env)
     for key in ("ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS", "ROS_DISCOVERY_SERVER"):
         env.pop(key, None)
     return env
+
+
+def fifo_permitted(priority: int = max(CRITICAL_PATH_PRIORITIES.values())) -> bool:
+    """True if processes started from here may ask for ``SCHED_FIFO`` ``priority`` (root or RLIMIT_RTPRIO)."""
+    soft = resource.getrlimit(resource.RLIMIT_RTPRIO)[0]
+    return os.geteuid() == 0 or soft == resource.RLIM_INFINITY or soft >= priority
 
 
 @dataclass
@@ -237,10 +257,13 @@ class _Watcher:
 def run_ros(spec: ExperimentSpec | PreparedExperiment, out: Path | str, *, overwrite: bool = False,
             realtime: bool = False, timeout_s: float = 5.0, startup_timeout_s: float = 60.0,
             domain_id: int | None = None, progress: ProgressFn | None = None,
-            on_started: Callable[[dict[str, GraphProcess]], None] | None = None) -> RunResult:
+            on_started: Callable[[dict[str, GraphProcess]], None] | None = None,
+            rt: bool | None = None) -> RunResult:
     """Run ``spec`` through the separate-process graph and write the run directory (see module doc).
 
     ``timeout_s`` is the plant's wall-clock timeout on its inputs (fault -> safe state, aborted);
+    ``rt``: real-time scheduling of the critical path (:data:`CRITICAL_PATH_PRIORITIES`); ``None``
+    = when :func:`fifo_permitted`; a node refused it runs normally and says so in ``run.json``.
     ``on_started`` is called with the node processes once the run is under way (tests use it to
     inject faults). The outcome is ``completed`` only if the plant completed and the bag check passed.
     """
@@ -254,12 +277,15 @@ def run_ros(spec: ExperimentSpec | PreparedExperiment, out: Path | str, *, overw
     with reserve_domain(domain_id) as domain:
         env = ros_env(domain)
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        use_rt = fifo_permitted() if rt is None else rt
         procs = {"recorder": _process("recorder", run_dir, [f"output:={run_dir}", f"experiment:={spec_path}"])}
         common = [f"experiment:={spec_path}", "record:=true", f"timeout_s:={float(timeout_s)}",
                   f"startup_timeout_s:={float(startup_timeout_s)}"]
         for name in loop:
             # the plant starts only when the recorder and this harness hear its /diagnostics
             extra = [f"realtime:={'true' if realtime else 'false'}", "diag_subscribers:=2"] if name == "plant" else []
+            if use_rt and name in CRITICAL_PATH_PRIORITIES:
+                extra.append(f"rt_priority:={CRITICAL_PATH_PRIORITIES[name]}")
             procs[name] = _process(name, run_dir, common + extra)
         watcher = _Watcher(domain)
         outcome, reason = "", ""
@@ -304,6 +330,8 @@ def run_ros(spec: ExperimentSpec | PreparedExperiment, out: Path | str, *, overw
                 bag_check={"ok": not problems, "problems": problems})
     info["ros"] = {**info.get("ros", {}), "domain_id": domain, "realtime": realtime, "timeout_s": timeout_s,
                    "rmw": env["RMW_IMPLEMENTATION"], "publication_mode": env["RMW_FASTRTPS_PUBLICATION_MODE"],
+                   "fastdds_profile": env.get(nodekit.PROFILE_VARIABLE, ""),
+                   "rt_requested": use_rt,
                    "startup_s": round((t_loop or t_start) - t_start, 3),
                    "total_s": round(time.monotonic() - t_start, 3),
                    "steps_per_s": (round(int(info.get("ros", {}).get("loop_steps", steps)) / loop_s, 1)

@@ -17,7 +17,9 @@ player of ``iso_lab``) stay thin by leaving everything that is not their own ste
   byte-exact encoders of :mod:`iso_core.sim.cdr` (so ROS and in-process bags hold the same bytes);
 * :func:`spin`: a lock-step spin that drains ready subscriptions straight from one wait set (5x
   less overhead per message than ``rclpy.spin``); timers and services still go through a
-  ``SingleThreadedExecutor`` every :data:`SLOW_PERIOD_S`.
+  ``SingleThreadedExecutor`` every :data:`SLOW_PERIOD_S`;
+* speed settings: :data:`FASTDDS_PROFILE` (loaded by :func:`main` unless the user chose a Fast DDS
+  profile) and :func:`set_fifo_priority` (the ``rt_priority`` parameter of the loop nodes).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import os
 import struct
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, MutableMapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +55,7 @@ from iso_core.topics import TOPICS
 
 __all__ = [
     "DIAG_QOS",
+    "FASTDDS_PROFILE",
     "LOOP_QOS",
     "SLOW_PERIOD_S",
     "ConfigError",
@@ -70,9 +73,11 @@ __all__ = [
     "main",
     "msg_class",
     "publications",
+    "set_fifo_priority",
     "spin",
     "stamp_of",
     "subscriptions",
+    "use_fastdds_profile",
     "write_spec",
 ]
 
@@ -84,6 +89,10 @@ DIAG_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=R
 SLOW_PERIOD_S = 0.05
 """How often :func:`spin` serves timers, services and parameter requests while messages flow."""
 DIAGNOSTICS = "/diagnostics"
+FASTDDS_PROFILE = Path(__file__).with_name("fastdds_profile.xml")
+"""isolab's Fast DDS profile (writer ``nackSupressionDuration`` 10 ms; the file says why)."""
+PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+RT_PRIORITY_MAX = 98
 _STAMP = struct.Struct("<iI")
 
 
@@ -257,6 +266,39 @@ def _checker(name: str, choices: Sequence[str] | None, size: tuple[int, int] | N
     return check
 
 
+# ------------------------------------------------------------------------------------------- speed
+def use_fastdds_profile(environ: MutableMapping[str, str] | None = None) -> str:
+    """Point ``FASTRTPS_DEFAULT_PROFILES_FILE`` at :data:`FASTDDS_PROFILE` unless it is set; return its value."""
+    env = os.environ if environ is None else environ
+    if not env.get(PROFILE_VARIABLE) and FASTDDS_PROFILE.is_file():
+        env[PROFILE_VARIABLE] = str(FASTDDS_PROFILE)
+    return env.get(PROFILE_VARIABLE, "")
+
+
+def set_fifo_priority(priority: int) -> str:
+    """Put every thread of this process under ``SCHED_FIFO`` ``priority`` (0: leave it); say what happened.
+
+    Threads created later inherit their creator's policy. Needs root, ``CAP_SYS_NICE`` or an
+    ``RLIMIT_RTPRIO`` of at least ``priority``; when refused the process keeps normal scheduling
+    and the result says why ("normal (SCHED_FIFO 30 refused: Operation not permitted)").
+    """
+    if priority <= 0:
+        return "normal"
+    if priority > RT_PRIORITY_MAX:
+        raise ValueError(f"rt_priority must be 0 to {RT_PRIORITY_MAX}, got {priority}")
+    tids = [int(t) for t in os.listdir("/proc/self/task")]
+    try:
+        for tid in tids:
+            with contextlib.suppress(ProcessLookupError):  # a thread that has just ended
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            for task in tids:
+                os.sched_setscheduler(task, os.SCHED_OTHER, os.sched_param(0))
+        return f"normal (SCHED_FIFO {priority} refused: {exc.strerror or exc})"
+    return f"SCHED_FIFO {priority}"
+
+
 # ---------------------------------------------------------------------------------------- topology
 def loop_nodes(prep: PreparedExperiment) -> tuple[str, ...]:
     """Nodes of the loop for this experiment (passive runs have no commander or estimator)."""
@@ -371,6 +413,12 @@ class LoopKit:
                                            "connect and the first inputs to arrive [s]", range=(0.1, 3600.0))
         self.diag_subscribers = p.declare("diag_subscribers", -1, "matched /diagnostics subscribers to wait for; "
                                           "-1 = the recorder if record", range=(-1, 64), read_only=True)
+        self.rt_priority = p.declare("rt_priority", 0, "SCHED_FIFO priority of every thread of this process; 0 = "
+                                     "normal scheduling (needs root, CAP_SYS_NICE or an rtprio limit)",
+                                     range=(0, RT_PRIORITY_MAX), read_only=True)
+        self.scheduling = set_fifo_priority(self.rt_priority)
+        if self.scheduling.startswith("normal ("):
+            node.get_logger().warning(f"rt_priority {self.rt_priority}: {self.scheduling}")
         self.dt_ns = int(round(self.prep.spec.dt * 1e9))
         self.last = self.prep.n_steps - 1
         self.diag = node.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAG_QOS)
@@ -440,7 +488,8 @@ class LoopKit:
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
         if values.get("state") in ("completed", "aborted"):
             # CPU of this process (all threads) since the graph connected: the benchmark's breakdown
-            values = {**values, "loop_cpu_s": round(time.process_time() - self.cpu_start, 4)}
+            values = {**values, "loop_cpu_s": round(time.process_time() - self.cpu_start, 4),
+                      "scheduling": self.scheduling}
         msg.status = [DiagnosticStatus(level=bytes([level]), name=f"isolab/{self.role}", message=message,
                                        hardware_id="sim",
                                        values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])]
@@ -564,7 +613,11 @@ def spin(node: Node) -> None:
 
 
 def main(factory: Callable[[], Node], prog: str, args: Sequence[str] | None = None) -> int:
-    """The ros2/demos ``main`` shape for ``factory`` with a one-line error and exit 2 on bad parameters."""
+    """The ros2/demos ``main`` shape for ``factory`` with a one-line error and exit 2 on bad parameters.
+
+    Loads :data:`FASTDDS_PROFILE` unless ``FASTRTPS_DEFAULT_PROFILES_FILE`` names another profile.
+    """
+    use_fastdds_profile()
     try:
         rclpy.init(args=None if args is None else list(args))
     except Exception as exc:  # rcl's argument parser (RCLError): e.g. a mixed-type array

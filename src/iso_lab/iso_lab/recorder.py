@@ -146,6 +146,8 @@ class RecorderNode(Node):
         cpu = {name.split("/")[1]: float(v["loop_cpu_s"]) for name, v in self.final.items() if "loop_cpu_s" in v}
         cpu["recorder"] = round(time.process_time() - self.cpu_start, 4)
         info.setdefault("ros", {})["loop_cpu_s"] = cpu
+        info["ros"]["scheduling"] = {name.split("/")[1]: v["scheduling"] for name, v in self.final.items()
+                                     if "scheduling" in v}
 
     def close(self) -> None:
         """Finalise the bag and run.json (also on SIGINT/SIGTERM)."""

@@ -122,3 +122,85 @@ def test_spin_still_raises_a_callback_error_while_running():
 
     exc = _spin_with_callback(fail)
     assert isinstance(exc, ValueError) and str(exc) == "bad step"
+
+
+_SCHEDULING_PROBE = r"""
+import os, sys, threading
+from iso_lab.nodekit import set_fifo_priority
+if sys.argv[1] == "drop":  # lose root's CAP_SYS_NICE: the request must be refused
+    os.setgid(65534); os.setuid(65534)
+stop = threading.Event()
+worker = threading.Thread(target=stop.wait); worker.start()
+print(set_fifo_priority(int(sys.argv[2])))
+print(sorted({(os.sched_getscheduler(int(t)), os.sched_getparam(int(t)).sched_priority)
+              for t in os.listdir("/proc/self/task")}))
+later = threading.Thread(target=lambda: print(os.sched_getscheduler(0))); later.start(); later.join()
+stop.set(); worker.join()
+"""
+
+
+def _probe_scheduling(mode: str, priority: int) -> list[str]:
+    import os
+    import subprocess
+    import sys
+    if mode == "drop" and os.geteuid() != 0:
+        mode = "keep"  # an unprivileged user is refused anyway (unless it has an rtprio limit)
+    out = subprocess.run([sys.executable, "-c", _SCHEDULING_PROBE, mode, str(priority)], capture_output=True,
+                         text=True, timeout=60, check=True)
+    return out.stdout.splitlines()
+
+
+def test_set_fifo_priority_covers_every_thread_or_reports_the_refusal():
+    """In a child process (never the test process): all threads, and threads created later, get SCHED_FIFO."""
+    import os
+
+    from iso_lab.harness import fifo_permitted
+    if fifo_permitted(40):
+        result, policies, later = _probe_scheduling("keep", 40)
+        assert result == "SCHED_FIFO 40"
+        assert policies == f"[({os.SCHED_FIFO}, 40)]" and later == str(os.SCHED_FIFO)
+    refused, policies, later = _probe_scheduling("drop", 40)
+    if refused.startswith("normal (SCHED_FIFO 40 refused: "):
+        assert policies == f"[({os.SCHED_OTHER}, 0)]" and later == str(os.SCHED_OTHER)
+    else:  # an unprivileged user with an rtprio limit of 40 or more
+        assert refused == "SCHED_FIFO 40" and fifo_permitted(40)
+    assert _probe_scheduling("keep", 0)[:2] == ["normal", f"[({os.SCHED_OTHER}, 0)]"]
+    with pytest.raises(ValueError, match="0 to 98"):
+        nodekit.set_fifo_priority(99)
+
+
+def test_rt_priority_parameter_is_range_checked_and_read_only():
+    from rclpy.exceptions import InvalidParameterValueException
+    from rclpy.parameter import Parameter
+
+    from iso_table.table_node import TableNode
+    with ros_context() as ctx:
+        with pytest.raises(InvalidParameterValueException, match="out of range"):
+            TableNode(context=ctx, parameter_overrides=overrides(rt_priority=99))
+        node = TableNode(context=ctx)  # 0: the test process keeps its scheduling
+        assert node.kit.scheduling == "normal"
+        result = node.set_parameters([Parameter("rt_priority", value=10)])[0]
+        assert not result.successful and "read-only" in result.reason
+        node.destroy_node()
+
+
+def test_nodes_load_the_isolab_fastdds_profile_unless_another_is_chosen():
+    import xml.etree.ElementTree as ET
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(nodekit.FASTDDS_PROFILE).getroot()
+    writer = root.find("f:profiles/f:data_writer", ns)
+    assert writer is not None and writer.get("is_default_profile") == "true"
+    assert writer.findtext("f:times/f:nackSupressionDuration/f:nanosec", namespaces=ns) == "10000000"
+    shm = [t for t in root.iterfind("f:profiles/f:transport_descriptors/f:transport_descriptor", ns)
+           if t.findtext("f:type", namespaces=ns) == "SHM"]
+    assert len(shm) == 1 and int(shm[0].findtext("f:port_queue_capacity", namespaces=ns) or 0) > 512
+    participant = root.find("f:profiles/f:participant", ns)
+    assert participant is not None and participant.get("is_default_profile") == "true"
+    used = {t.text for t in participant.iterfind("f:rtps/f:userTransports/f:transport_id", ns)}
+    assert used == {t.findtext("f:transport_id", namespaces=ns)
+                    for t in root.iterfind("f:profiles/f:transport_descriptors/f:transport_descriptor", ns)}
+    env: dict[str, str] = {}
+    assert nodekit.use_fastdds_profile(env) == str(nodekit.FASTDDS_PROFILE) == env["FASTRTPS_DEFAULT_PROFILES_FILE"]
+    mine = {"FASTRTPS_DEFAULT_PROFILES_FILE": "/my/profile.xml"}
+    assert nodekit.use_fastdds_profile(mine) == "/my/profile.xml"
+    assert "fastdds_profile.xml" in (SRC / "iso_lab" / "setup.py").read_text()  # installed with the package

@@ -5,7 +5,9 @@ six-story one, quick designs) at dt = 0.5 ms through :func:`iso_lab.harness.run_
 table, plant, estimator and commander as five processes. Rate = plant steps / plant loop wall
 time, both counted from the first step at which every input had arrived (start-up excluded);
 real-time factor = rate x dt. Zeroed runs (no estimator: plant ->
-commander -> plant) are reported too.
+commander -> plant) are reported too. Runs use the harness's default scheduling (the critical path
+under ``SCHED_FIFO`` when permitted); ``ros_loop_normal_scheduling_steps_per_s`` repeats the active
+runs with normal scheduling for comparison.
 
 Where the time goes (``ros_loop_breakdown``), from one traced run per building
 (``ISOLAB_TRACE_DIR``: every node timestamps each loop message it sends and receives with
@@ -40,25 +42,31 @@ def measure(*, quick: bool) -> dict[str, Any]:
     reps = 1 if quick else 3
     duration = 1.0 if quick else 4.0
     out: dict[str, Any] = {"ros_loop_steps_per_s": {}, "ros_real_time_factor": {}, "ros_loop_zeroed_steps_per_s": {},
-                           "ros_loop_breakdown": {}}
+                           "ros_loop_normal_scheduling_steps_per_s": {}, "ros_loop_breakdown": {}}
+    scheduling = ""
     with tempfile.TemporaryDirectory() as tmp:
         specs = _specs(Path(tmp), duration)
         for building, (active, zeroed) in specs.items():
-            rates = []
-            for rep in range(reps):
+            rates, normal = [], []
+            for rep in range(reps):  # default and normal scheduling interleaved (same machine load)
                 trace = Path(tmp) / f"trace_{building}" if rep == 0 else None
                 info = _run(active, Path(tmp) / f"{building}_{rep}", trace)
                 rates.append(info["ros"]["steps_per_s"])
+                scheduling = ", ".join(f"{n} {v}" for n, v in sorted(info["ros"].get("scheduling", {}).items()))
                 if trace is not None:
                     out["ros_loop_breakdown"][building] = _breakdown(trace, info, active)
+                info = _run(active, Path(tmp) / f"{building}_{rep}_normal", None, rt=False)
+                normal.append(info["ros"]["steps_per_s"])
             out["ros_loop_steps_per_s"][building] = round(statistics.median(rates))
+            out["ros_loop_normal_scheduling_steps_per_s"][building] = round(statistics.median(normal))
             out["ros_real_time_factor"][building] = round(statistics.median(rates) * DT, 3)
             out["ros_loop_zeroed_steps_per_s"][building] = round(
                 _run(zeroed, Path(tmp) / f"{building}_zeroed", None)["ros"]["steps_per_s"])
     out["ros_loop_serialisation_us"] = _serialisation()
     out["ros_loop_notes"] = (f"active runs, {duration:g} s at dt = 0.5 ms, median of {reps}; 5 processes "
                              f"(recorder included) on {os.cpu_count()} CPUs, load average "
-                             f"{os.getloadavg()[0]:.1f} at the end; rmw_fastrtps_cpp, synchronous publishing")
+                             f"{os.getloadavg()[0]:.1f} at the end; rmw_fastrtps_cpp, synchronous publishing, isolab "
+                             f"Fast DDS profile; scheduling: {scheduling}")
     return out
 
 
@@ -78,13 +86,13 @@ def _specs(tmp: Path, duration: float) -> dict[str, tuple[ExperimentSpec, Experi
     }
 
 
-def _run(spec: ExperimentSpec, out: Path, trace: Path | None) -> dict[str, Any]:
+def _run(spec: ExperimentSpec, out: Path, trace: Path | None, rt: bool | None = None) -> dict[str, Any]:
     from iso_lab.harness import run_ros
     old = os.environ.get("ISOLAB_TRACE_DIR")
     if trace is not None:
         os.environ["ISOLAB_TRACE_DIR"] = str(trace)
     try:
-        result = run_ros(spec, out)
+        result = run_ros(spec, out, rt=rt)
     finally:
         if trace is not None:
             if old is None:

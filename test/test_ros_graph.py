@@ -148,6 +148,20 @@ def test_sched_fifo_on_the_critical_path_reaches_every_thread_and_never_changes_
         assert got["fifo"]["plant"].startswith("normal (SCHED_FIFO 30 refused: ")
 
 
+def test_a_fast_15_s_passive_run_never_fills_a_writers_history(tmp_path):
+    """About 30,000 steps at 2,000-3,500 steps/s, faster than the recorder writes: backpressure, no failure.
+
+    With Fast DDS's defaults for the profile's deep shared-memory segment, the writers' KEEP_ALL
+    histories reached 5,000 unacknowledged samples (3 s heartbeat, then the recorder lagging) and a
+    publish failed after the default 100 ms max_blocking_time; the profile's 100 ms heartbeat and
+    10 s max_blocking_time make the loop wait for the recorder instead.
+    """
+    result = run_ros(ExperimentSpec(config="passive", duration_s=15.0, pga_g=0.1), tmp_path / "long")
+    assert result.outcome == "completed", result.reason
+    info = json.loads((result.run_dir / "run.json").read_text())
+    assert info["bag_check"]["ok"] and info["steps"] == 29_999  # k = 1 .. 15 s / 0.5 ms - 1
+
+
 def test_killing_the_commander_aborts_with_safe_state_and_a_readable_bag(tmp_path):
     spec = ExperimentSpec(config="zeroed", duration_s=5.0)
 

@@ -10,6 +10,18 @@
   the graph); with 10 ms the timer stays armed and fires at most every 10 ms. Delivery is
   unchanged (RELIABLE, KEEP_ALL): a lost sample is still repaired.
 
+  Writer heartbeatPeriod 100 ms (default 3 s): readers acknowledge at least every 100 ms. The
+  default relies on heartbeats piggybacked on the data every "send buffer" of bytes, which the
+  larger segment below makes 4 MiB (about 13,000 samples); a KEEP_ALL writer's history holds at
+  most 5,000 unacknowledged samples, so a 15 s passive run at about 2,000 steps/s filled it and the
+  plant's publish failed ("cannot publish data"). 100 ms keeps it at a few hundred.
+
+  Writer reliability max_blocking_time 10 s (default 100 ms; the kind still comes from the ROS
+  QoS): when a reader lags by a full KEEP_ALL history (5,000 samples), the publish waits for it,
+  which is the loop's intended backpressure, instead of failing after 100 ms. The recorder is the
+  one reader that can lag: a passive loop with the plant under SCHED_FIFO runs at about 3,500
+  steps/s, faster than the recorder can write, and the table's publish failed mid-run.
+
   Transports: the builtin pair (shared memory + UDPv4), with a deeper shared-memory port queue
   (8192 descriptors instead of 512) and a larger segment (4 MiB instead of 512 KiB; pages are
   used only as touched). The recorder is off the lock-step loop and may fall behind in bursts,
@@ -41,7 +53,20 @@
       </rtps>
     </participant>
     <data_writer profile_name="isolab_default_writer" is_default_profile="true">
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time>
+            <sec>10</sec>
+            <nanosec>0</nanosec>
+          </max_blocking_time>
+        </reliability>
+      </qos>
       <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
         <nackSupressionDuration>
           <sec>0</sec>
           <nanosec>10000000</nanosec>

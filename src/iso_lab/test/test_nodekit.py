@@ -191,6 +191,8 @@ def test_nodes_load_the_isolab_fastdds_profile_unless_another_is_chosen():
     writer = root.find("f:profiles/f:data_writer", ns)
     assert writer is not None and writer.get("is_default_profile") == "true"
     assert writer.findtext("f:times/f:nackSupressionDuration/f:nanosec", namespaces=ns) == "10000000"
+    assert writer.findtext("f:times/f:heartbeatPeriod/f:nanosec", namespaces=ns) == "100000000"
+    assert writer.findtext("f:qos/f:reliability/f:max_blocking_time/f:sec", namespaces=ns) == "10"
     shm = [t for t in root.iterfind("f:profiles/f:transport_descriptors/f:transport_descriptor", ns)
            if t.findtext("f:type", namespaces=ns) == "SHM"]
     assert len(shm) == 1 and int(shm[0].findtext("f:port_queue_capacity", namespaces=ns) or 0) > 512

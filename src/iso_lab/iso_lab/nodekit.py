@@ -90,7 +90,8 @@ SLOW_PERIOD_S = 0.05
 """How often :func:`spin` serves timers, services and parameter requests while messages flow."""
 DIAGNOSTICS = "/diagnostics"
 FASTDDS_PROFILE = Path(__file__).with_name("fastdds_profile.xml")
-"""isolab's Fast DDS profile (writer ``nackSupressionDuration`` 10 ms; the file says why)."""
+"""isolab's Fast DDS profile: writer NACK suppression, heartbeat and blocking time, deep shared-memory
+queues (the file says why for each)."""
 PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
 RT_PRIORITY_MAX = 98
 _STAMP = struct.Struct("<iI")

@@ -55,8 +55,8 @@ def measure(*, quick: bool) -> dict[str, Any]:
                 scheduling = ", ".join(f"{n} {v}" for n, v in sorted(info["ros"].get("scheduling", {}).items()))
                 if trace is not None:
                     out["ros_loop_breakdown"][building] = _breakdown(trace, info, active)
-                info = _run(active, Path(tmp) / f"{building}_{rep}_normal", None, rt=False)
-                normal.append(info["ros"]["steps_per_s"])
+                normal.append(_run(active, Path(tmp) / f"{building}_{rep}_normal", None,
+                                   rt=False)["ros"]["steps_per_s"])
             out["ros_loop_steps_per_s"][building] = round(statistics.median(rates))
             out["ros_loop_normal_scheduling_steps_per_s"][building] = round(statistics.median(normal))
             out["ros_real_time_factor"][building] = round(statistics.median(rates) * DT, 3)
